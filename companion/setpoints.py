@@ -23,8 +23,12 @@ Schemes:
     lags the path outward in every turn (and a streamline carrot pursued at a few seconds'
     lookahead cuts every corner by tens of metres: both were measured in the SITL). ψ̇ is the
     rate of the field's course along the aircraft's motion (the guidance feed-forward).
-  * The bearing is kept within ν_max = asin(v² κmax / K) of the current ground course, so the
-    turn ArduPlane flies towards it never asks more than the planner's κmax (v² κmax lateral).
+  * The bearing is kept within ν_max = asin(f v² κmax / K) of the current ground course (v the
+    ground speed, as L1 uses), so the turn ArduPlane flies towards it never asks more than
+    f·κmax of the ground track. f = ``turn_demand_fraction`` (default 0.9, the fraction the
+    planner plans to) leaves the autopilot's roll loop room to lag and overshoot its bank
+    demand: with f = 1 the J3Cub in the SITL overshot the bank a sharp corner needed by ~2°
+    and flew 1.09·κmax.
   If Swerve dies, ArduPlane flies on to the last carrot and **loiters there** at
   WP_LOITER_RAD: a bounded excursion (at most ``carrot_distance_m``, ~17 s at 23 m/s) along the
   last commanded course, which pointed along the last safe (feasible, checked) path — never
@@ -65,6 +69,7 @@ class SetpointConfig:
     l1_damping: float = 0.75
     loiter_radius_m: float = 60.0
     feedforward_dt_s: float = 0.5
+    turn_demand_fraction: float = 0.9
 
     def __post_init__(self) -> None:
         if self.scheme not in SCHEMES:
@@ -79,6 +84,11 @@ class SetpointConfig:
         ):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"SetpointConfig.{name} must be > 0, got {getattr(self, name)}")
+        if not 0.0 < self.turn_demand_fraction <= 1.0:
+            raise ValueError(
+                "SetpointConfig.turn_demand_fraction must be in (0, 1], got "
+                f"{self.turn_demand_fraction}"
+            )
 
     def min_carrot_distance_m(self, speed_m_s: float) -> float:
         """Distance beyond which ArduPlane's L1 loiter stays in capture (module docstring)."""
@@ -89,9 +99,11 @@ class SetpointConfig:
         return self.loiter_radius_m + (k + kv * speed_m_s) / kx + 50.0
 
     def max_bearing_error_rad(self, speed_m_s: float, kappa_max_per_m: float) -> float:
-        """The bearing error at which L1 capture demands v² κmax (the aircraft's turn limit)."""
+        """The bearing error at which L1 capture demands f v² κmax (f the turn-demand fraction
+        of the aircraft's turn limit κmax)."""
         k = _l1_gain(speed_m_s, self.l1_period_s, self.l1_damping)
-        return math.asin(min(1.0, speed_m_s**2 * kappa_max_per_m / k))
+        demand = self.turn_demand_fraction * speed_m_s**2 * kappa_max_per_m
+        return math.asin(min(1.0, demand / k))
 
 
 def _l1_gain(speed_m_s: float, period_s: float, damping: float) -> float:
@@ -175,7 +187,10 @@ class SetpointStream:
             msg = encode.change_heading(self.target_system, self.target_component, psi, accel)
             self.last_course_rad = psi
         else:
-            speed = self.guidance.airspeed_m_s
+            # L1's gain and the ground-track curvature both go with the ground speed
+            speed = state.groundspeed_m_s
+            if not (math.isfinite(speed) and speed > 3.0):
+                speed = self.guidance.airspeed_m_s
             bearing = psi + lead_angle_rad(psi_dot, cfg.l1_period_s, cfg.l1_damping)
             # bound the bearing error so L1's demand K sin(nu) stays within v^2 kappa_max
             nu_max = cfg.max_bearing_error_rad(speed, self.guidance.kappa_max_per_m)

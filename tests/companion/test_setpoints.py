@@ -146,7 +146,25 @@ def test_bearing_error_is_bounded_by_the_turn_limit():
     nu_max = cfg.max_bearing_error_rad(23.0, 0.01)
     assert abs(error) == pytest.approx(nu_max)
     k = 4 * math.pi * 0.75 * 23.0 / 20.0
-    assert k * math.sin(nu_max) == pytest.approx(23.0**2 * 0.01)
+    assert k * math.sin(nu_max) == pytest.approx(0.9 * 23.0**2 * 0.01)  # the default margin
+    full = replace(cfg, turn_demand_fraction=1.0).max_bearing_error_rad(23.0, 0.01)
+    assert k * math.sin(full) == pytest.approx(23.0**2 * 0.01)
+
+
+def test_bearing_bound_uses_the_ground_speed():
+    cfg = SetpointConfig(carrot_distance_m=400.0, l1_period_s=20.0)
+    sp = SetpointStream(cfg, PARAMS, 1, 1)
+    # a 5 m/s headwind: 18 m/s over the ground, so the same bearing error turns tighter
+    st = replace(state(n=100.0), course_rad=math.pi, vn_m_s=-18.0, groundspeed_m_s=18.0)
+    sp.make(straight(), st, 120.0, 840.0, 0.0)
+    error = (sp.last_bearing_rad - math.pi + math.pi) % (2 * math.pi) - math.pi
+    assert abs(error) == pytest.approx(cfg.max_bearing_error_rad(18.0, 0.01))
+    assert abs(error) < cfg.max_bearing_error_rad(23.0, 0.01)
+
+
+def test_turn_demand_fraction_validated():
+    with pytest.raises(ValueError, match="turn_demand_fraction"):
+        SetpointConfig(turn_demand_fraction=1.2)
 
 
 def test_bad_scheme_rejected():
