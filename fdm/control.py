@@ -64,9 +64,12 @@ class ControlParams:
     cruise_throttle: float = 0.5  # replaced by the trim throttle on reset(trim=...)
     v_ref_m_s: float = 23.0  # airspeed at which the surface gains below apply
     # roll
-    roll_tau_s: float = 0.6
+    roll_tau_s: float = 0.5  # ArduPlane's RLL2SRV_TCONST default
     roll_rate_max_rad_s: float = math.radians(30.0)
-    roll_i_band_rad: float = math.radians(8.0)  # integrate the bank error only inside this
+    # integrate the bank error only inside this band: wider, the integrator winds up while the
+    # bank lags a ramping demand and overshoots it (8 deg: +3.5 deg on a 12.5 deg/s ramp to
+    # 25 deg; 4 deg: +1.5 deg, measured on the J3Cub)
+    roll_i_band_rad: float = math.radians(4.0)
     roll_rate_ff: float = 0.9  # aileron per rad/s of roll-rate demand
     roll_rate_p: float = 2.0  # aileron per rad/s of roll-rate error
     roll_i: float = 1.0  # aileron per rad.s of bank error
