@@ -4,7 +4,7 @@ Inputs: a base NURBS curve (the current path from the cut point to the leg's goa
 leg path), which of its control points are free, the end poses that fix the collinear end
 points, aircraft limits (:class:`PlanningLimits`), no-fly zones (:class:`ZoneSet`) and intruders
 (:class:`Intruders`, positions predicted to the time the aircraft is at s = 0). Output: a
-:class:`CurveProblem` whose ``evaluate(X (N, D)) -> (f (N,), g (N, 3))`` is the ``fun`` of
+:class:`CurveProblem` whose ``evaluate(X (N, D)) -> (f (N,), g (N, 4))`` is the ``fun`` of
 ``lshade_cop``, ``bounds`` (D, 2), ``x0`` (the base curve) and ``curve(x)`` / ``report(x)``.
 State: none after construction (the SampledBasis is precomputed once per problem).
 
@@ -42,6 +42,14 @@ violations when any sample violates, else the largest (negative) margin:
      simple crossing situations), so it is kept only as an option.
      VO off: R - distance to the intruder's current position at every sample (a plain
      replanner's static obstacles).
+  g3 length cap (goal pose given): ``length_cap_weight`` (0.1) x (L - L_cap), L_cap =
+     ``length_cap_factor`` (1.5) x (|goal - C(0)| + 2 pi min_turn_radius): the way to the goal
+     with a full turn, half as long again. Not in the paper. Without it a conflict that no
+     candidate can clear (the fixed tangent at the cut already points into the VO) let
+     best-effort steps use far-flung control points as levers on the near curve, and the
+     accepted curves grew by kilometres per second (a 20 km loop on a 600 m leg in a crowded
+     closed loop). The weight keeps a real conflict dominant: 100 m too long counts as 10 m
+     of VO violation.
   R = safe_radius + vo_margin, or 0.9 x the current distance for an intruder already closer
   than that (best effort: then only "do not close in further" is asked).
 Samples: ``samples_per_span`` per non-empty knot span (default 32), uniform in s, for the
@@ -62,7 +70,7 @@ from companion.planning.zones import ZoneSet
 
 __all__ = ["PlanningLimits", "Intruders", "CurveProblem", "sample_parameters", "traffic_violation"]
 
-N_CONSTRAINTS = 3
+N_CONSTRAINTS = 4
 
 
 @dataclass(frozen=True)
@@ -87,6 +95,8 @@ class PlanningLimits:
     vo_remaining_horizon: bool = True
     vo_min_horizon_s: float = 5.0
     vo_max_horizon_s: float = 15.0
+    length_cap_factor: float = 1.5
+    length_cap_weight: float = 0.1
 
     def __post_init__(self) -> None:
         for name in ("airspeed_m_s", "min_turn_radius_m", "view_range_m", "horizon_s"):
@@ -95,6 +105,14 @@ class PlanningLimits:
                 raise ValueError(f"PlanningLimits.{name} must be finite and > 0, got {v!r}")
         if not 0 < self.kappa_plan_fraction <= 1:
             raise ValueError("PlanningLimits.kappa_plan_fraction must be in (0, 1]")
+        if not self.length_cap_factor >= 1.0:
+            raise ValueError(
+                f"PlanningLimits.length_cap_factor must be >= 1, got {self.length_cap_factor!r}"
+            )
+        if not self.length_cap_weight > 0.0:
+            raise ValueError(
+                f"PlanningLimits.length_cap_weight must be > 0, got {self.length_cap_weight!r}"
+            )
 
     @property
     def kappa_max_per_m(self) -> float:
@@ -272,6 +290,11 @@ class CurveProblem:
         step = max(1, int(round(limits.vo_spacing_m / max(arc0[-1] / (arc0.size - 1), 1e-9))))
         self.vo_idx = np.arange(0, m_tau, step)
         self.base_length_m = float(arc0[-1])
+        self.length_cap_m = np.inf
+        if goal_pose is not None:
+            way = float(np.linalg.norm(np.asarray(goal_pose[0], dtype=float)[:2] - pts0[0]))
+            turn = 2.0 * np.pi * limits.min_turn_radius_m
+            self.length_cap_m = limits.length_cap_factor * (way + turn)
 
     # ------------------------------------------------------------------ decoding
     def decode(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -328,6 +351,11 @@ class CurveProblem:
         g_vo = self._traffic(pts, d1, arc)
         return f, g_kappa, g_zone, g_vo, kappa, length
 
+    def _length_violation(self, length: np.ndarray) -> np.ndarray:
+        if not np.isfinite(self.length_cap_m):
+            return np.full(length.shape, -1.0)
+        return self.limits.length_cap_weight * (length - self.length_cap_m)
+
     def _traffic(self, pts: np.ndarray, d1: np.ndarray, arc: np.ndarray) -> np.ndarray:
         if len(self.intruders) == 0:
             return np.zeros((pts.shape[0], 0))
@@ -337,9 +365,12 @@ class CurveProblem:
         return traffic_violation(pts[:, idx], d1[:, idx], arc[:, idx], self.intruders, self.limits)
 
     def evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``fun`` for lshade_cop: X (N, D) -> f (N,), g (N, 3)."""
-        f, gk, gz, gv, _, _ = self._terms(X)
-        g = np.stack([_aggregate(gk), _aggregate(gz), _aggregate(gv)], axis=1)
+        """``fun`` for lshade_cop: X (N, D) -> f (N,), g (N, 4) (curvature, zones, traffic,
+        length)."""
+        f, gk, gz, gv, _, length = self._terms(X)
+        g_len = self._length_violation(length)
+        g_len = np.where(np.isnan(g_len), np.inf, g_len)
+        g = np.stack([_aggregate(gk), _aggregate(gz), _aggregate(gv), g_len], axis=1)
         f = np.where(np.isfinite(f), f, np.inf)
         return f, g
 

@@ -192,7 +192,32 @@ def test_batched_evaluation_matches_row_by_row(curved_tail):
     )
     X = _random_candidates(p, 16, 4, scale_m=100.0)
     f, g = p.evaluate(X)
-    assert f.shape == (16,) and g.shape == (16, 3)
+    assert f.shape == (16,) and g.shape == (16, 4)
     for i in range(16):
         fi, gi = p.evaluate(X[i : i + 1])
         assert np.allclose(fi, f[i]) and np.allclose(gi, g[i])
+
+
+def test_length_cap_bounds_how_far_a_curve_may_wander():
+    # a straight 2 km tail: the cap is 1.5 x (way to the goal + one full turn)
+    tail = _straight_tail()
+    goal = (np.array([2000.0, 0.0]), 0.0)
+    p = CurveProblem(tail, LIM, goal_pose=goal, max_free=6)
+    way = 2000.0 - float(tail.evaluate(0.0)[0])
+    assert p.length_cap_m == pytest.approx(1.5 * (way + 2 * np.pi * LIM.min_turn_radius_m))
+    g_len = p.evaluate(p.x0[None])[1][0, 3]
+    assert g_len == pytest.approx(0.1 * (p.report(p.x0)["length_m"] - p.length_cap_m))
+    assert g_len < 0
+    # a tighter cap (the way plus one turn) and the free points pushed 400 m sideways,
+    # alternately left and right: a zig-zag longer than the cap
+    p = CurveProblem(tail, PlanningLimits(length_cap_factor=1.0), goal_pose=goal, max_free=6)
+    x = p.x0.copy()
+    k = p.k
+    side = np.where(np.arange(k) % 2 == 0, 1.0, -1.0)
+    x[1 : 2 * k : 2] = 400.0 * side
+    rep = p.report(x)
+    assert rep["length_m"] > p.length_cap_m
+    assert not rep["feasible"]
+    assert p.evaluate(x[None])[1][0, 3] == pytest.approx(0.1 * (rep["length_m"] - p.length_cap_m))
+    # without a goal pose (an offline leg being built) there is no cap
+    assert not np.isfinite(CurveProblem(tail, LIM).length_cap_m)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from companion.sim.kinematic import run_scenario
 from mission.scenario import load_builtin
@@ -15,3 +16,16 @@ def test_builtin_scenario_runs_and_ignores_traffic_outside_the_vertical_band():
     assert above and above[0] not in r.intruders_m  # 80 m above: outside the 30 m band
     assert r.replans == 201 and r.losses_of_separation == 0
     assert np.allclose(r.own_m[0], [sc.mission[0].north_m, sc.mission[0].east_m])
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_crowded_builtin_completes_safely_and_without_wandering(seed):
+    # seeds 1 and 2 once flew off: best-effort steps in conflicts grew the current curve to
+    # 20 km loops and the mission never finished (seed 2 also lost separation at 46 m)
+    sc = load_builtin("crowded")
+    r = run_scenario(sc, use_vo=True, seed=seed)
+    assert r.mission_complete and all(r.waypoint_reached)
+    assert r.losses_of_separation == 0 and r.min_separation_m >= sc.aircraft.safe_radius_m
+    assert r.nfz_incursions == 0
+    nominal_m = 4514.0  # the scenario's fly-by path
+    assert r.flown_length_m < 1.3 * nominal_m
