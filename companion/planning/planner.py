@@ -21,9 +21,15 @@ One step (the paper's deliberative loop):
      optimisation; no intruder in view and the curve still feasible -> validate only;
   5. otherwise LSHADE-COP on Delta-chi (see ``problem``), warm-started: the previously accepted
      variation is already folded into the base curve, so Delta-chi = 0 is the previous optimum
-     and seeds the population with lateral detours and small perturbations of it. A feasible
-     previous curve gets a shorter budget (``improve_generations``) than an infeasible one;
-     ``deadline_s`` is a hard stop;
+     and seeds the population with smooth lateral detours and small perturbations of it
+     (:mod:`companion.planning.candidates`). A feasible previous curve gets a shorter budget
+     (``improve_generations``) than an infeasible one; ``deadline_s`` is a hard stop. When
+     the previous curve is infeasible and the fresh direct path (step 7) is too, the search
+     runs around the fresh path instead whenever it violates less, and on every other such
+     step anyway (flag ``"fresh_base"``): its control points are evenly spread, where a curve
+     shaped by many accepted variations or by the offline leg optimisation can have them
+     clustered and doubling back, so that every move makes a cusp (the crowded closed loops
+     then stayed infeasible for 20 s in a head-on and passed at 50 m);
   6. accept the result only if feasible (and, when the previous curve was feasible, cheaper);
      otherwise keep the previous curve and flag ``"infeasible_kept_previous"``. The previous
      curve counts as feasible up to a summed violation of ``keep_tolerance`` (0.5, i.e. a few
@@ -60,6 +66,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from companion.planning.candidates import warm_start_population
 from companion.planning.initial_path import (
     LegPlan,
     Waypoint,
@@ -191,6 +198,7 @@ class Planner:
         self._tab = self._leg_tables[0]
         self._static_ok = self.legs[0].feasible  # curvature and zones hold on the current curve
         self._improve_count = 0
+        self._infeasible_steps = 0  # alternates the search base on infeasible steps
         self.stats = {"steps": 0, "optimised": 0, "accepted": 0, "infeasible": 0, "bad": 0}
 
     # ------------------------------------------------------------------ helpers
@@ -343,25 +351,13 @@ class Planner:
 
     def _initial_population(self, problem: CurveProblem) -> np.ndarray:
         cfg = self.config
-        k = problem.k
-        rows = [problem.x0]
-        if k:
-            P = problem.P0
-            idx = problem.free_idx
-            tang = P[np.minimum(idx + 1, problem.n - 1)] - P[idx - 1]
-            normal = np.stack([-tang[:, 1], tang[:, 0]], axis=1)
-            normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-9)
-            ramp = np.minimum(1.0, (np.arange(k) + 1) / 2.0)  # ease in after the fixed points
-            for off in cfg.detour_offsets_m:
-                for sign in (1.0, -1.0):
-                    x = problem.x0.copy()
-                    x[: 2 * k] = (sign * off * ramp[:, None] * normal).reshape(-1)
-                    rows.append(x)
-        width = problem.bounds[:, 1] - problem.bounds[:, 0]
-        while len(rows) < cfg.pop_size:
-            rows.append(problem.x0 + cfg.init_sigma * width * self.rng.standard_normal(problem.dim))
-        X = np.array(rows[: max(cfg.pop_size, 1)])
-        return np.clip(X, problem.bounds[:, 0], problem.bounds[:, 1])
+        return warm_start_population(
+            problem,
+            pop_size=cfg.pop_size,
+            detour_offsets_m=cfg.detour_offsets_m,
+            init_sigma=cfg.init_sigma,
+            rng=self.rng,
+        )
 
     def optimise(self, problem: CurveProblem, feasible0: bool, t0: float):
         """One replan's LSHADE-COP run on ``problem`` (budget per the config, deadline counted
@@ -518,6 +514,16 @@ class Planner:
                     intruders_in_view=len(intr),
                     cost=float(ff[0]),
                 )
+            viol_fresh = float(np.maximum(gf[0], 0.0).sum())
+            if not feasible0 and fresh.dim and (viol_fresh <= viol0 or self._infeasible_steps % 2):
+                # both infeasible: every other step (and whenever it violates less) search
+                # around the fresh direct path, whose control points are evenly spread: many
+                # accepted variations, or the offline leg optimisation, can leave the current
+                # curve with clustered, back-and-forth control points, where any move makes a
+                # cusp and the optimiser cannot turn away from the conflict
+                problem = fresh
+                f0 = ff
+                flags.add("fresh_base")
         if problem.dim == 0:
             flags.add("no_freedom")
             if not feasible0:
@@ -543,6 +549,8 @@ class Planner:
                 nfev=res.nfev,
                 nit=res.nit,
             )
+        if not feasible0:
+            self._infeasible_steps += 1
         if not feasible0 and cfg.best_effort and res.violation < viol0:
             _, g_best = problem.evaluate(res.x[None, :])
             self._accept(problem, res.x, bool(g_best[0, 0] <= 0 and g_best[0, 1] <= 0))

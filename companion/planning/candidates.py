@@ -1,0 +1,99 @@
+"""Warm-start candidates for one replan: smooth lateral detours and small perturbations.
+
+Input: a :class:`~companion.planning.problem.CurveProblem` (its base curve, free control
+points and bounds), the population size, the detour amplitudes (m), the perturbation scale and
+a seeded ``numpy.random.Generator``. Output: the initial population (pop, D), row 0 the base
+curve (Delta-chi = 0). Pure: no state, the generator is the only source of randomness.
+
+- Detours: the free control points pushed along the base curve's normal (both sides) by a
+  bump profile in arc length a from the cut, A r(a / L) r((a_end - a) / L) with
+  r(x) = (1 - cos(pi clip(x, 0, 1))) / 2, which rises from 0 at the cut and is back to 0 at
+  a_end, the first control point after the free ones. L is the ramp length whose curvature
+  pi^2 A / (2 L^2) takes half the planning limit, capped at a_end / 2 (the amplitude then
+  shrinks to what fits); each control point sits at its Greville abscissa's arc length.
+  Pushing every free point by the same offset instead made kinks of 5-10 x kappa_max
+  wherever the control points are close together, so no detour survived the curvature
+  constraint and the search could not turn away from a head-on conflict.
+- Perturbations fill the rest: Gaussian, ``init_sigma`` x the bound width, and for the
+  control points at most 0.1 x the local control-polygon spacing (a 16 m move of a point 5 m
+  from its neighbours is a cusp).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from companion.planning.problem import CurveProblem
+
+__all__ = ["warm_start_population", "detour_profile"]
+
+
+def detour_profile(
+    arc_m: np.ndarray, end_m: float, amplitude_m: float, kappa_budget_per_m: float
+) -> np.ndarray:
+    """Lateral offsets (m) at arc positions ``arc_m`` (k,) of a bump that is 0 at 0 and at
+    ``end_m`` and whose curvature stays within ``kappa_budget_per_m`` (module docstring)."""
+    arc = np.asarray(arc_m, dtype=float)
+    if end_m <= 0.0 or amplitude_m <= 0.0:
+        return np.zeros_like(arc)
+    ramp = min(np.pi * np.sqrt(amplitude_m / (2.0 * kappa_budget_per_m)), 0.5 * end_m)
+    amp = min(amplitude_m, 2.0 * kappa_budget_per_m * ramp * ramp / np.pi**2)
+    up = 0.5 * (1.0 - np.cos(np.pi * np.clip(arc / ramp, 0.0, 1.0)))
+    down = 0.5 * (1.0 - np.cos(np.pi * np.clip((end_m - arc) / ramp, 0.0, 1.0)))
+    return amp * up * down
+
+
+def _control_arcs(problem: CurveProblem) -> np.ndarray:
+    """Arc length (m) from the cut of each control point's Greville abscissa, (n,)."""
+    base = problem.base
+    U = np.asarray(base.knots, dtype=float)
+    p = base.degree
+    xi = np.array([U[i + 1 : i + p + 1].mean() for i in range(problem.n)])
+    pts = problem.base_points_m
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    return np.interp(xi, problem.s_geo, arc), xi
+
+
+def warm_start_population(
+    problem: CurveProblem,
+    *,
+    pop_size: int,
+    detour_offsets_m: Sequence[float],
+    init_sigma: float,
+    rng: np.random.Generator,
+) -> np.ndarray:
+    """The initial population (max(pop_size, 1), D) for ``problem`` (module docstring)."""
+    k = problem.k
+    rows = [problem.x0]
+    width = problem.bounds[:, 1] - problem.bounds[:, 0]
+    sigma = init_sigma * width
+    if k:
+        idx = problem.free_idx
+        a_ctrl, xi = _control_arcs(problem)
+        a_free = a_ctrl[idx]
+        a_end = float(a_ctrl[min(idx[-1] + 1, problem.n - 1)])
+        tang = np.asarray(problem.base.derivative(xi[idx]), dtype=float)[:, :2]
+        normal = np.stack([-tang[:, 1], tang[:, 0]], axis=1)
+        normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-9)
+        budget = 0.5 * problem.limits.kappa_plan_per_m
+        seen: set[float] = set()
+        for off in detour_offsets_m:
+            prof = detour_profile(a_free, a_end, float(off), budget)
+            key = round(float(prof.max(initial=0.0)), 1)
+            if key <= 0.0 or key in seen:
+                continue
+            seen.add(key)
+            for sign in (1.0, -1.0):
+                x = problem.x0.copy()
+                x[: 2 * k] = (sign * prof[:, None] * normal).reshape(-1)
+                rows.append(x)
+        gaps = np.linalg.norm(np.diff(problem.P0, axis=0), axis=1)
+        local = np.minimum(gaps[idx - 1], gaps[np.minimum(idx, gaps.size - 1)])
+        sigma = sigma.copy()
+        sigma[: 2 * k] = np.minimum(sigma[: 2 * k], 0.1 * np.repeat(local, 2))
+    while len(rows) < pop_size:
+        rows.append(problem.x0 + sigma * rng.standard_normal(problem.dim))
+    X = np.array(rows[: max(pop_size, 1)])
+    return np.clip(X, problem.bounds[:, 0], problem.bounds[:, 1])
