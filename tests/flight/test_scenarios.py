@@ -4,14 +4,10 @@
 The demos run two at a time (the machine has two cores) from one module-scoped fixture; each
 parametrised test waits for its own scenario's result and asserts on its ``summary.json``:
 mission complete, no loss of separation, no no-fly-zone incursion, flown curvature within the
-aircraft's limit. The planner plans to 0.9·κmax; ArduPlane-style L1 tracking of the reposition
-"carrots" overshoots the planned curvature in turns, measured at up to ~1.09·κmax on the
-J3Cub (whose own limit at the 45° bank limit is ~1.8·κmax), so flights are held to 1.10·κmax
-where the kinematic closed loop (no autopilot in between) is held to 1.05·κmax.
-
-Known failures, marked xfail (not strict) until fixed: ``crowded`` lost separation once in
-SITL flight (~45 m against R_safe 50 m; it passed in other runs), and the multi-leg scenarios
-(``demo``, ``crowded``) have been flown at up to 1.14·κmax at fly-by corners.
+aircraft's limit κmax = 1 / min_turn_radius. The planner plans to 0.9·κmax and the setpoints
+ask ArduPlane's L1 for at most 0.9·κmax, which leaves the autopilot's roll loop room to lag
+and overshoot; the flown curvature (|v × a| / |v|³ of the truth track, smoothed) is held to
+κmax with 2 % for the estimate.
 """
 
 from __future__ import annotations
@@ -77,6 +73,15 @@ def flights(tmp_path_factory):
         futures = {name: pool.submit(_fly, name, base / name) for name in SCENARIOS}
         results = {name: f.result() for name, f in futures.items()}
     sys.stderr.write(f"\nflew {len(SCENARIOS)} scenarios in {time.monotonic() - t0:.0f} s wall\n")
+    for name, result in results.items():
+        sm = result["summary"] or {}
+        kappa_max = 1.0 / load_builtin(name).aircraft.min_turn_radius_m
+        sys.stderr.write(
+            f"FIGURES {name}: rc={result['returncode']} complete={sm.get('mission_complete')} "
+            f"min_sep={sm.get('min_separation_m')} LoS={sm.get('losses_of_separation')} "
+            f"NFZ={sm.get('nfz_incursions')} "
+            f"kappa/kmax={(sm.get('max_flown_curvature_per_m') or 0.0) / kappa_max:.3f}\n"
+        )
     return results
 
 
@@ -86,18 +91,7 @@ def test_there_are_at_least_six_builtin_scenarios():
         assert name in SCENARIOS
 
 
-KNOWN_FAILURES = {"crowded": "one loss of separation (~45 m < R_safe 50 m) in SITL flight"}
-
-
-@pytest.mark.parametrize(
-    "name",
-    [
-        pytest.param(n, marks=pytest.mark.xfail(reason=KNOWN_FAILURES[n], strict=False))
-        if n in KNOWN_FAILURES
-        else n
-        for n in SCENARIOS
-    ],
-)
+@pytest.mark.parametrize("name", SCENARIOS)
 def test_builtin_scenario_flies_safely(flights, name):
     result = flights[name]
     summary = result["summary"]
@@ -115,28 +109,14 @@ def test_builtin_scenario_flies_safely(flights, name):
         assert (result["out"] / artefact).stat().st_size > 0, f"{name}: {artefact} missing"
 
 
-CURVATURE_KNOWN = {
-    n: "L1 tracking overshoots the planned curvature at fly-by corners (up to 1.14·κmax seen)"
-    for n in ("demo", "crowded")
-}
-
-
-@pytest.mark.parametrize(
-    "name",
-    [
-        pytest.param(n, marks=pytest.mark.xfail(reason=CURVATURE_KNOWN[n], strict=False))
-        if n in CURVATURE_KNOWN
-        else n
-        for n in SCENARIOS
-    ],
-)
+@pytest.mark.parametrize("name", SCENARIOS)
 def test_builtin_scenario_flown_curvature_within_the_aircraft_limit(flights, name):
     summary = flights[name]["summary"]
     assert summary is not None, name
     kappa_max = 1.0 / load_builtin(name).aircraft.min_turn_radius_m
-    assert summary["max_flown_curvature_per_m"] <= kappa_max * 1.10, (
+    assert summary["max_flown_curvature_per_m"] <= kappa_max * 1.02, (
         f"{name}: flown curvature {summary['max_flown_curvature_per_m']:.5f} /m "
-        f"> 1.10 x {kappa_max:.5f} /m"
+        f"> 1.02 x {kappa_max:.5f} /m"
     )
 
 
