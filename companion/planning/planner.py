@@ -248,7 +248,8 @@ class Planner:
     def _project(self, pos: np.ndarray, window_m: float = 250.0) -> float:
         """Arc length (m) along the current curve of the point closest to ``pos``, searched
         only over its first ``window_m``: the aircraft is near the last cut point, and a
-        global search would jump ahead wherever the path comes back near itself (a loop)."""
+        global search would jump ahead wherever the path comes back near itself (a loop).
+        Negative (the along-track distance) when the aircraft is behind the curve's start."""
         s, pts, arc, _ = self._tab
         n = max(2, int(np.searchsorted(arc, window_m)) + 1)
         pts, arc = pts[:n], arc[:n]
@@ -257,6 +258,12 @@ class Planner:
         f = np.clip(((pos - a) * ab).sum(1) / np.maximum((ab * ab).sum(1), 1e-12), 0.0, 1.0)
         d2 = ((a + f[:, None] * ab - pos) ** 2).sum(1)
         k = int(np.argmin(d2))
+        if k == 0 and f[0] <= 0.0:
+            # behind the curve's start (late after a slow first replan, or lagging in a wide
+            # turn): negative, so the cut waits for the aircraft instead of running ahead of
+            # it at airspeed (it once ran 600 m ahead and declared the final approach while
+            # the aircraft was still a leg away)
+            return float(min(0.0, ((pos - a[0]) * ab[0]).sum() / max(np.linalg.norm(ab[0]), 1e-9)))
         return float(arc[k] + f[k] * (arc[k + 1] - arc[k]))
 
     def _param_at(self, arc_m: float) -> float:

@@ -12,6 +12,7 @@ import importlib.util
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 mavsdk = pytest.importorskip("mavsdk")
@@ -135,6 +136,11 @@ def test_mavsdk_discovers_flies_a_mission_goto_and_rtl(tmp_path):
     reached = [e["seq"] for e in log.events if e["what"] == "wp_reached"]
     assert reached[:2] == [1, 2]
     guided = [i for i, m in enumerate(modes) if m == "GUIDED"]
-    ne = log.own_ned[guided[-1], :2]
-    assert math.hypot(ne[0] - GOTO_NE[0], ne[1] - GOTO_NE[1]) < 150.0
-    assert -log.own_ned[guided[-1], 2] == pytest.approx(130.0, abs=15.0)
+    # the client commands RTL as soon as its telemetry shows the aircraft within 150 m; at
+    # 15x the aircraft flies ~35 m per 0.1 s of wall-clock delay, so the distance is taken at
+    # the closest GUIDED sample, not at the last one
+    ne = log.own_ned[guided, :2]
+    dist = np.hypot(ne[:, 0] - GOTO_NE[0], ne[:, 1] - GOTO_NE[1])
+    closest = int(np.argmin(dist))
+    assert dist[closest] < 150.0
+    assert -log.own_ned[guided[closest], 2] == pytest.approx(130.0, abs=15.0)

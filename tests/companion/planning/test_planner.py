@@ -148,3 +148,16 @@ def test_refine_keeps_the_curve_and_adds_control_points():
     assert np.allclose(r.evaluate(0.0), tail.evaluate(0.0))
     assert np.isclose(r.curvature(0.0), tail.curvature(0.0), atol=1e-12)
     assert np.isclose(r.length(), tail.length(), rtol=1e-9)
+
+
+def test_cut_waits_for_an_aircraft_behind_the_path_start():
+    # the aircraft is 300 m behind the start (e.g. the first replan came back late): the cut
+    # must not run ahead along the path at airspeed while it catches up
+    p = _planner()
+    for k in range(50):
+        r = p.step(_state(0.1 * k, -300.0 + V * 0.1 * k), [], 0.1 * k)
+        assert np.allclose(r.current.evaluate(0.0), [0.0, 0.0], atol=1e-6), k
+    # at the start the cut moves on again, airspeed * t_s ahead of the aircraft
+    r = p.step(_state(5.0, 0.0), [], 5.0)
+    start = r.current.evaluate(0.0)
+    assert 2.0 < start[0] < 2.6 and abs(start[1]) < 0.1
