@@ -24,12 +24,14 @@ One step (the paper's deliberative loop):
      and seeds the population with smooth lateral detours and small perturbations of it
      (:mod:`companion.planning.candidates`). A feasible previous curve gets a shorter budget
      (``improve_generations``) than an infeasible one; ``deadline_s`` is a hard stop. When
-     the previous curve is infeasible and the fresh direct path (step 7) is too, the search
+     the previous curve is infeasible, the fresh direct path (step 7) is too, and the
+     previous curve's control points are clustered (a gap under 0.2 x the median), the search
      runs around the fresh path instead whenever it violates less, and on every other such
      step anyway (flag ``"fresh_base"``): its control points are evenly spread, where a curve
      shaped by many accepted variations or by the offline leg optimisation can have them
-     clustered and doubling back, so that every move makes a cusp (the crowded closed loops
-     then stayed infeasible for 20 s in a head-on and passed at 50 m);
+     bunched and doubling back, so that every move makes a cusp (the crowded closed loops
+     then stayed infeasible for 20 s in a head-on and passed at 46-50 m). Only for clustered
+     curves: always switching lost separation in a synthetic 12-intruder encounter;
   6. accept the result only if feasible (and, when the previous curve was feasible, cheaper);
      otherwise keep the previous curve and flag ``"infeasible_kept_previous"``. The previous
      curve counts as feasible up to a summed violation of ``keep_tolerance`` (0.5, i.e. a few
@@ -85,6 +87,12 @@ from companion.planning.problem import (
 from companion.planning.zones import ZoneSet
 
 __all__ = ["OwnshipState", "Track", "PlannerConfig", "PlanResult", "Planner"]
+
+
+def _clustered(ctrl_m: np.ndarray, ratio: float = 0.2) -> bool:
+    """Are some consecutive control points (n, 2) closer than ``ratio`` x the median gap?"""
+    gaps = np.linalg.norm(np.diff(np.asarray(ctrl_m, dtype=float), axis=0), axis=1)
+    return bool(gaps.size) and float(gaps.min()) < ratio * float(np.median(gaps))
 
 
 @dataclass(frozen=True)
@@ -522,12 +530,17 @@ class Planner:
                     cost=float(ff[0]),
                 )
             viol_fresh = float(np.maximum(gf[0], 0.0).sum())
-            if not feasible0 and fresh.dim and (viol_fresh <= viol0 or self._infeasible_steps % 2):
-                # both infeasible: every other step (and whenever it violates less) search
-                # around the fresh direct path, whose control points are evenly spread: many
-                # accepted variations, or the offline leg optimisation, can leave the current
-                # curve with clustered, back-and-forth control points, where any move makes a
-                # cusp and the optimiser cannot turn away from the conflict
+            if not feasible0 and fresh.dim and _clustered(problem.P0):
+                # both infeasible and the current curve's control points bunched together
+                # (many accepted variations, or the offline leg optimisation, can leave them
+                # clustered and doubling back, where any move makes a cusp and the optimiser
+                # cannot turn away from the conflict): search around the fresh direct path,
+                # whose control points are evenly spread, whenever it violates less and on
+                # every other such step anyway
+                use_fresh = viol_fresh <= viol0 or self._infeasible_steps % 2 == 1
+            else:
+                use_fresh = False
+            if use_fresh:
                 problem = fresh
                 f0 = ff
                 flags.add("fresh_base")
