@@ -45,15 +45,13 @@ def detour_profile(
     return amp * up * down
 
 
-def _control_arcs(problem: CurveProblem) -> np.ndarray:
-    """Arc length (m) from the cut of each control point's Greville abscissa, (n,)."""
-    base = problem.base
-    U = np.asarray(base.knots, dtype=float)
-    p = base.degree
+def _control_arcs(problem: CurveProblem) -> tuple[np.ndarray, np.ndarray]:
+    """Each control point's Greville abscissa xi (n,) and the base curve's arc length (m)
+    from the cut at it (n,): ``(arc, xi)``."""
+    U = np.asarray(problem.base.knots, dtype=float)
+    p = problem.base.degree
     xi = np.array([U[i + 1 : i + p + 1].mean() for i in range(problem.n)])
-    pts = problem.base_points_m
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
-    return np.interp(xi, problem.s_geo, arc), xi
+    return np.interp(xi, problem.s_geo, problem.base_arc_m), xi
 
 
 def warm_start_population(

@@ -529,18 +529,20 @@ class Planner:
                     intruders_in_view=len(intr),
                     cost=float(ff[0]),
                 )
-            viol_fresh = float(np.maximum(gf[0], 0.0).sum())
-            if not feasible0 and fresh.dim and _clustered(problem.P0):
-                # both infeasible and the current curve's control points bunched together
-                # (many accepted variations, or the offline leg optimisation, can leave them
-                # clustered and doubling back, where any move makes a cusp and the optimiser
-                # cannot turn away from the conflict): search around the fresh direct path,
-                # whose control points are evenly spread, whenever it violates less and on
-                # every other such step anyway
-                use_fresh = viol_fresh <= viol0 or self._infeasible_steps % 2 == 1
-            else:
-                use_fresh = False
-            if use_fresh:
+            # both infeasible and the current curve's control points bunched together (many
+            # accepted variations, or the offline leg optimisation, can leave them clustered
+            # and doubling back, where any move makes a cusp and the optimiser cannot turn
+            # away from the conflict): search around the fresh direct path, whose control
+            # points are evenly spread, whenever it violates less and on every other such
+            # step anyway
+            if (
+                not feasible0
+                and fresh.dim
+                and _clustered(problem.P0)
+                and (
+                    float(np.maximum(gf[0], 0.0).sum()) <= viol0 or self._infeasible_steps % 2 == 1
+                )
+            ):
                 problem = fresh
                 f0 = ff
                 flags.add("fresh_base")

@@ -289,6 +289,7 @@ class CurveProblem:
         m_tau = int(min(arc0.size, np.searchsorted(arc0, 1.2 * s_tau) + 2))
         step = max(1, int(round(limits.vo_spacing_m / max(arc0[-1] / (arc0.size - 1), 1e-9))))
         self.vo_idx = np.arange(0, m_tau, step)
+        self.base_arc_m = arc0  # (len(geo_idx),) arc length of the base at the s_geo samples
         self.base_length_m = float(arc0[-1])
         self.length_cap_m = np.inf
         if goal_pose is not None:
@@ -354,7 +355,8 @@ class CurveProblem:
     def _length_violation(self, length: np.ndarray) -> np.ndarray:
         if not np.isfinite(self.length_cap_m):
             return np.full(length.shape, -1.0)
-        return self.limits.length_cap_weight * (length - self.length_cap_m)
+        g = self.limits.length_cap_weight * (length - self.length_cap_m)
+        return np.where(np.isnan(g), np.inf, g)
 
     def _traffic(self, pts: np.ndarray, d1: np.ndarray, arc: np.ndarray) -> np.ndarray:
         if len(self.intruders) == 0:
@@ -369,7 +371,6 @@ class CurveProblem:
         length)."""
         f, gk, gz, gv, _, length = self._terms(X)
         g_len = self._length_violation(length)
-        g_len = np.where(np.isnan(g_len), np.inf, g_len)
         g = np.stack([_aggregate(gk), _aggregate(gz), _aggregate(gv), g_len], axis=1)
         f = np.where(np.isfinite(f), f, np.inf)
         return f, g

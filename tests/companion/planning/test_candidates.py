@@ -12,6 +12,16 @@ from companion.planning.problem import CurveProblem, PlanningLimits
 LIM = PlanningLimits()
 
 
+def _population(problem, seed):
+    return warm_start_population(
+        problem,
+        pop_size=20,
+        detour_offsets_m=(60.0, 120.0),
+        init_sigma=0.02,
+        rng=np.random.default_rng(seed),
+    )
+
+
 def test_detour_profile_is_zero_at_both_ends_and_within_its_curvature_budget():
     a = np.linspace(0.0, 800.0, 4001)
     budget = 0.5 * LIM.kappa_plan_per_m
@@ -30,13 +40,7 @@ def test_detour_profile_is_zero_at_both_ends_and_within_its_curvature_budget():
 def test_population_starts_with_the_base_and_its_detours_keep_the_curvature_limit():
     base = straight_leg(np.zeros(2), 0.0, np.array([2000.0, 0.0]), 0.0, 100.0).split(0.02)[1]
     problem = CurveProblem(base, LIM, goal_pose=(np.array([2000.0, 0.0]), 0.0), max_free=6)
-    X = warm_start_population(
-        problem,
-        pop_size=20,
-        detour_offsets_m=(60.0, 120.0),
-        init_sigma=0.02,
-        rng=np.random.default_rng(3),
-    )
+    X = _population(problem, seed=3)
     assert X.shape == (20, problem.dim)
     assert np.array_equal(X[0], np.clip(problem.x0, *problem.bounds.T))
     _, g = problem.evaluate(X)
@@ -46,11 +50,4 @@ def test_population_starts_with_the_base_and_its_detours_keep_the_curvature_limi
     assert (lateral > 0).sum() == 2 and (lateral < 0).sum() == 2
     assert np.all(g[1:5, 0] <= 0.0)
     # the same generator state gives the same population
-    Y = warm_start_population(
-        problem,
-        pop_size=20,
-        detour_offsets_m=(60.0, 120.0),
-        init_sigma=0.02,
-        rng=np.random.default_rng(3),
-    )
-    assert np.array_equal(X, Y)
+    assert np.array_equal(X, _population(problem, seed=3))
