@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from companion.state import VehicleState
 from mission.frames import GeoOrigin, geodetic_to_ned
 
 __all__ = [
@@ -102,42 +103,6 @@ class Home:
 
     def origin(self) -> GeoOrigin:
         return GeoOrigin(self.lat_deg, self.lon_deg, self.alt_amsl_m)
-
-
-@dataclass(frozen=True)
-class VehicleState:
-    """Ownship at one GLOBAL_POSITION_INT, SI units, NED about ``origin``.
-
-    ``time_s`` is vehicle time (time_boot_ms / 1000). ``vn/ve/vd`` are ground velocity (m/s,
-    NED). Angles are radians; yaw and course clockwise from north. ``airspeed_m_s`` comes from
-    the latest VFR_HUD (NaN until one arrives), attitude from the latest ATTITUDE (NaN until
-    one arrives). ``origin_source`` is "home" or "scenario".
-    """
-
-    time_s: float
-    north_m: float
-    east_m: float
-    down_m: float
-    vn_m_s: float
-    ve_m_s: float
-    vd_m_s: float
-    roll_rad: float
-    pitch_rad: float
-    yaw_rad: float
-    airspeed_m_s: float
-    groundspeed_m_s: float
-    course_rad: float
-    lat_deg: float
-    lon_deg: float
-    alt_amsl_m: float
-    relative_alt_m: float
-    origin: GeoOrigin
-    origin_source: str
-
-    @property
-    def altitude_m(self) -> float:
-        """Altitude above the origin (up)."""
-        return -self.down_m
 
 
 @dataclass(frozen=True)
@@ -280,8 +245,6 @@ class StateAssembler:
                 pitch_rad=pitch,
                 yaw_rad=yaw,
                 airspeed_m_s=self._airspeed_m_s,
-                groundspeed_m_s=math.hypot(vn, ve),
-                course_rad=math.atan2(ve, vn),
                 lat_deg=lat,
                 lon_deg=lon,
                 alt_amsl_m=alt,

@@ -40,6 +40,7 @@ import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.decode import TrafficReport
+from companion.state import Track
 from mission.frames import GeoOrigin, geodetic_to_ned
 
 __all__ = ["Track", "Tracker", "TrackerConfig"]
@@ -69,37 +70,6 @@ class TrackerConfig:
             raise ValueError(
                 f"TrackerConfig.vertical_band_m must be >= 0, got {self.vertical_band_m}"
             )
-
-
-@dataclass(frozen=True)
-class Track:
-    """One intruder: position (3,) m NED and velocity (3,) m/s NED at ``t_s`` (vehicle time).
-
-    ``altitude_valid`` False means the report carried no altitude and ``position_ned_m[2]``
-    was set to the ownship's down at that time; ``velocity_valid`` False means the velocity was
-    estimated (or zero) rather than reported.
-    """
-
-    icao: int
-    callsign: str
-    t_s: float
-    position_ned_m: np.ndarray
-    velocity_ned_m_s: np.ndarray
-    altitude_valid: bool = True
-    velocity_valid: bool = True
-
-    def predict(self, t_s: float) -> Track:
-        """The track moved at constant velocity to time ``t_s``."""
-        dt = float(t_s) - self.t_s
-        return Track(
-            self.icao,
-            self.callsign,
-            float(t_s),
-            self.position_ned_m + dt * self.velocity_ned_m_s,
-            self.velocity_ned_m_s,
-            self.altitude_valid,
-            self.velocity_valid,
-        )
 
 
 def _in_range(r: TrafficReport) -> bool:

@@ -89,8 +89,8 @@ ZONES5 = (
 def _tracks(sit: Situation):
     import numpy as np
 
-    from companion.planning.planner import Track
     from companion.sim.scenarios import collision_intruder
+    from companion.state import Track
 
     v = 23.0
     # the geometry's intruder meets the nominal path 23 s ahead (just inside what VO^tau checks)
@@ -117,7 +117,7 @@ def _tracks(sit: Situation):
                 float(rng.uniform(15.0, 35.0)),
             )
         )
-    return [Track(x.icao, x.north_m, x.east_m, x.vn_m_s, x.ve_m_s, 0.0) for x in intr]
+    return [Track.level(x.icao, 0.0, x.north_m, x.east_m, x.vn_m_s, x.ve_m_s) for x in intr]
 
 
 def _problem(sit: Situation):

@@ -109,9 +109,6 @@ class PlannerAdapter:
         self._reset_requested = True
 
     def replan(self, state, tracks, now_s: float) -> PlanOutcome:
-        from companion.planning.planner import OwnshipState
-        from companion.planning.planner import Track as PlannerTrack
-
         if self._reset_requested:
             self._reset_requested = False
             self.planner = None
@@ -119,19 +116,7 @@ class PlannerAdapter:
         built = self.planner is None
         if built:
             self._build(state)
-        own = OwnshipState(now_s, state.north_m, state.east_m, state.vn_m_s, state.ve_m_s)
-        planner_tracks = [
-            PlannerTrack(
-                t.icao,
-                float(t.position_ned_m[0]),
-                float(t.position_ned_m[1]),
-                float(t.velocity_ned_m_s[0]),
-                float(t.velocity_ned_m_s[1]),
-                float(t.t_s),
-            )
-            for t in tracks
-        ]
-        r = self.planner.step(own, planner_tracks, now_s)
+        r = self.planner.step(state, tracks, now_s)
         if self._table is None or r.changed or built:
             self._table = PathTable.from_curves(r.path) if r.path else self._table
         legs = len(self.plan.waypoints)

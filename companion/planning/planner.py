@@ -1,7 +1,8 @@
 """The online replanner: ``Planner.step(state, tracks, now) -> PlanResult`` every t_s.
 
-Inputs per step: the ownship :class:`OwnshipState` (NED north/east position and velocity),
-intruder :class:`Track` s (position, velocity, time of validity) and ``now`` (s, vehicle time).
+Inputs per step: the ownship :class:`companion.state.VehicleState` (NED north/east position and
+velocity), intruder :class:`companion.state.Track` s (position, velocity, time of validity) and
+``now`` (s, vehicle time).
 Output: a :class:`PlanResult` with the path to follow (NurbsCurve pieces end to end, starting
 behind the aircraft) and what the step did. Rate: every ``replan_period_s`` (0.1 s). State: the
 current leg, the current curve (from the last cut point to the leg's goal), the committed piece
@@ -85,41 +86,15 @@ from companion.planning.problem import (
     traffic_violation,
 )
 from companion.planning.zones import ZoneSet
+from companion.state import Track, VehicleState
 
-__all__ = ["OwnshipState", "Track", "PlannerConfig", "PlanResult", "Planner"]
+__all__ = ["PlannerConfig", "PlanResult", "Planner"]
 
 
 def _clustered(ctrl_m: np.ndarray, ratio: float = 0.2) -> bool:
     """Are some consecutive control points (n, 2) closer than ``ratio`` x the median gap?"""
     gaps = np.linalg.norm(np.diff(np.asarray(ctrl_m, dtype=float), axis=0), axis=1)
     return bool(gaps.size) and float(gaps.min()) < ratio * float(np.median(gaps))
-
-
-@dataclass(frozen=True)
-class OwnshipState:
-    """Ownship at ``t_s``: NED position (m) and ground velocity (m/s), horizontal."""
-
-    t_s: float
-    north_m: float
-    east_m: float
-    vn_m_s: float
-    ve_m_s: float
-
-    @property
-    def course_rad(self) -> float:
-        return float(np.arctan2(self.ve_m_s, self.vn_m_s))
-
-
-@dataclass(frozen=True)
-class Track:
-    """An intruder track: position (m) and velocity (m/s), NED horizontal, valid at ``t_s``."""
-
-    icao: int
-    north_m: float
-    east_m: float
-    vn_m_s: float
-    ve_m_s: float
-    t_s: float
 
 
 @dataclass(frozen=True)
@@ -338,20 +313,16 @@ class Planner:
         t_cut = now + self.config.replan_period_s
         rows = []
         for tr in tracks:
-            vals = (tr.north_m, tr.east_m, tr.vn_m_s, tr.ve_m_s, tr.t_s)
-            if not np.all(np.isfinite(vals)):
+            p0, v = tr.position_ned_m[:2], tr.velocity_ned_m_s[:2]
+            if not (np.all(np.isfinite(p0)) and np.all(np.isfinite(v)) and np.isfinite(tr.t_s)):
                 flags.add("bad_track")
                 continue
-            p_now = np.array([tr.north_m, tr.east_m]) + (now - tr.t_s) * np.array(
-                [tr.vn_m_s, tr.ve_m_s]
-            )
+            p_now = p0 + (now - tr.t_s) * v
             if np.hypot(*(p_now - pos)) > lim.view_range_m:
                 continue
             t_ref = t_cut if lim.use_vo else now  # VO off: obstacles at their current position
-            p = np.array([tr.north_m, tr.east_m]) + (t_ref - tr.t_s) * np.array(
-                [tr.vn_m_s, tr.ve_m_s]
-            )
-            rows.append((p, (tr.vn_m_s, tr.ve_m_s), float(np.hypot(*(p_now - pos)))))
+            p = p0 + (t_ref - tr.t_s) * v
+            rows.append((p, v, float(np.hypot(*(p_now - pos)))))
         if not rows:
             return Intruders.empty()
         P = np.array([r[0] for r in rows])
@@ -435,7 +406,7 @@ class Planner:
         )
 
     # ------------------------------------------------------------------ the step
-    def step(self, state: OwnshipState, tracks: Sequence[Track], now: float) -> PlanResult:
+    def step(self, state: VehicleState, tracks: Sequence[Track], now: float) -> PlanResult:
         """One replanning step (module docstring). Never raises for bad numbers in the loop."""
         t0 = self.clock()
         flags: set[str] = set()

@@ -20,10 +20,11 @@ import numpy as np
 
 from companion.guidance.vector_field import GuidanceParams, PathTable, guidance_command
 from companion.planning.initial_path import Waypoint
-from companion.planning.planner import OwnshipState, Planner, PlannerConfig, Track
+from companion.planning.planner import Planner, PlannerConfig
 from companion.planning.zones import ZoneSet
 from companion.sim.dubins import DubinsParams, DubinsState, dubins_step
 from companion.sim.traffic import TrafficModel
+from companion.state import Track, VehicleState
 
 __all__ = ["ClosedLoopResult", "run_closed_loop", "run_scenario", "frozen_clock"]
 
@@ -161,8 +162,8 @@ def run_closed_loop(
                 hist.append(None)
         if k % every == 0 and not complete:
             v = lim.airspeed_m_s * np.array([np.cos(state.course_rad), np.sin(state.course_rad)])
-            own = OwnshipState(now, state.north_m, state.east_m, float(v[0]), float(v[1]))
-            tracks = [Track(i, p[0], p[1], vv[0], vv[1], now) for i, p, vv in present]
+            own = VehicleState(now, state.north_m, state.east_m, 0.0, float(v[0]), float(v[1]))
+            tracks = [Track.level(i, now, p[0], p[1], vv[0], vv[1]) for i, p, vv in present]
             res = planner.step(own, tracks, now)
             replan_ms.append(1e3 * res.elapsed_s)
             if trace is not None:

@@ -5,11 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from companion.decode import VehicleState
 from companion.fly.app import AircraftSettings
 from companion.fly.plan import FlightPlan, PlanWaypoint
 from companion.fly.planning import build_plan_source
-from companion.tracker import Track
+from companion.state import Track, VehicleState
 from mission.frames import GeoOrigin
 
 ORIGIN = GeoOrigin(-19.87, -43.96, 850.0)
@@ -29,8 +28,6 @@ def state(n, e=0.0, t=0.0):
         pitch_rad=0.0,
         yaw_rad=0.0,
         airspeed_m_s=23.0,
-        groundspeed_m_s=23.0,
-        course_rad=0.0,
         lat_deg=0.0,
         lon_deg=0.0,
         alt_amsl_m=970.0,

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from companion.decode import VehicleState
 from companion.guidance.vector_field import GuidanceParams, PathTable
 from companion.setpoints import SetpointConfig, SetpointStream, field_course, lead_angle_rad
+from companion.state import VehicleState
 from mission.frames import GeoOrigin, geodetic_to_ned
 
 ORIGIN = GeoOrigin(-19.87, -43.96, 850.0)
@@ -43,8 +43,6 @@ def state(n=0.0, e=0.0, t=0.0):
         pitch_rad=0.0,
         yaw_rad=0.0,
         airspeed_m_s=23.0,
-        groundspeed_m_s=23.0,
-        course_rad=0.0,
         lat_deg=0.0,
         lon_deg=0.0,
         alt_amsl_m=970.0,
@@ -115,7 +113,9 @@ def test_reposition_carrot_on_the_field_bearing_with_turn_lead():
     table = arc(300.0)
     p = table.points_m[100]
     course = math.atan2(*table.tangents[100][::-1])
-    st = replace(state(n=p[0], e=p[1]), course_rad=course)
+    st = replace(
+        state(n=p[0], e=p[1]), vn_m_s=23.0 * math.cos(course), ve_m_s=23.0 * math.sin(course)
+    )
     sp.make(table, st, 120.0, 840.0, 1.0)
     lead = sp.last_bearing_rad - sp.last_course_rad
     assert lead == pytest.approx(lead_angle_rad(23.0 / 300.0, 17.0, 0.75), rel=0.1)
@@ -140,7 +140,7 @@ def test_bearing_error_is_bounded_by_the_turn_limit():
     cfg = SetpointConfig(carrot_distance_m=400.0, l1_period_s=20.0)
     sp = SetpointStream(cfg, PARAMS, 1, 1)
     # flying south, the path goes north: the field asks for a U-turn
-    st = replace(state(n=100.0), course_rad=math.pi, vn_m_s=-23.0)
+    st = replace(state(n=100.0), vn_m_s=-23.0)
     sp.make(straight(), st, 120.0, 840.0, 0.0)
     error = (sp.last_bearing_rad - math.pi + math.pi) % (2 * math.pi) - math.pi
     nu_max = cfg.max_bearing_error_rad(23.0, 0.01)
@@ -155,7 +155,7 @@ def test_bearing_bound_uses_the_ground_speed():
     cfg = SetpointConfig(carrot_distance_m=400.0, l1_period_s=20.0)
     sp = SetpointStream(cfg, PARAMS, 1, 1)
     # a 5 m/s headwind: 18 m/s over the ground, so the same bearing error turns tighter
-    st = replace(state(n=100.0), course_rad=math.pi, vn_m_s=-18.0, groundspeed_m_s=18.0)
+    st = replace(state(n=100.0), vn_m_s=-18.0)
     sp.make(straight(), st, 120.0, 840.0, 0.0)
     error = (sp.last_bearing_rad - math.pi + math.pi) % (2 * math.pi) - math.pi
     assert abs(error) == pytest.approx(cfg.max_bearing_error_rad(18.0, 0.01))

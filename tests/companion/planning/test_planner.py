@@ -7,8 +7,9 @@ from dataclasses import replace
 import numpy as np
 
 from companion.planning.initial_path import Waypoint
-from companion.planning.planner import OwnshipState, Planner, PlannerConfig, Track
+from companion.planning.planner import Planner, PlannerConfig
 from companion.planning.problem import PlanningLimits
+from companion.state import Track, VehicleState
 
 V = 23.0
 
@@ -28,11 +29,11 @@ def _planner(seed=0, **cfg):
 
 
 def _state(t, north, east=0.0, course=0.0):
-    return OwnshipState(t, north, east, V * np.cos(course), V * np.sin(course))
+    return VehicleState(t, north, east, -120.0, V * np.cos(course), V * np.sin(course))
 
 
 def _head_on(t, start=1400.0):
-    return [Track(7, start - 25.0 * t, 0.0, -25.0, 0.0, t)]
+    return [Track.level(7, t, start - 25.0 * t, 0.0, -25.0, 0.0)]
 
 
 def test_fast_path_without_traffic_or_zones():
@@ -88,7 +89,7 @@ def test_infeasible_keeps_previous_curve_and_flags_it():
     p = _planner(**cfg)
     r0 = p.step(_state(0.0, 0.0), [], 0.0)
     before = r0.current
-    tracks = [Track(9, 2.3 + 130.0, 0.0, -25.0, 0.0, 0.1)]
+    tracks = [Track.level(9, 0.1, 2.3 + 130.0, 0.0, -25.0, 0.0)]
     r = p.step(_state(0.1, 2.3), tracks, 0.1)
     assert "infeasible_kept_previous" in r.flags and not r.accepted and not r.feasible
     tail = r.current
@@ -102,10 +103,10 @@ def test_bad_input_gives_flags_not_exceptions():
     p = _planner()
     r = p.step(_state(0.0, float("nan")), [], 0.0)
     assert "bad_state" in r.flags and r.path
-    r = p.step(_state(0.1, 2.3), [Track(1, float("nan"), 0, 0, 0, 0.1)], 0.1)
+    r = p.step(_state(0.1, 2.3), [Track.level(1, 0.1, float("nan"), 0, 0, 0)], 0.1)
     assert "bad_track" in r.flags and r.intruders_in_view == 0
     # an intruder already inside R_safe, flying alongside
-    r = p.step(_state(0.2, 4.6), [Track(2, 30.0, 20.0, V, 0.0, 0.2)], 0.2)
+    r = p.step(_state(0.2, 4.6), [Track.level(2, 0.2, 30.0, 20.0, V, 0.0)], 0.2)
     assert "intruder_inside_safe_radius" in r.flags
     assert np.isfinite(r.violation)
 
