@@ -1,6 +1,7 @@
 """The ownship and intruder values every stage past the decode edge shares.
 
-:class:`VehicleState` is the ownship (built by :mod:`companion.decode` from
+:class:`Waypoint` is one mission target in the local frame (the flight plan's and the
+planner's). :class:`VehicleState` is the ownship (built by :mod:`companion.decode` from
 GLOBAL_POSITION_INT + ATTITUDE + VFR_HUD, or by a simulation); :class:`Track` is one intruder
 (built by :mod:`companion.tracker` from ADS-B reports, or by a simulation). The tracker, the
 planner, guidance, the setpoint stage and the kinematic closed loop all take these two types,
@@ -18,9 +19,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mission.conventions import DEFAULT_ACCEPTANCE_RADIUS_M
 from mission.frames import GeoOrigin
 
-__all__ = ["Track", "VehicleState"]
+__all__ = ["Track", "VehicleState", "Waypoint"]
 
 
 @dataclass(frozen=True)
@@ -108,3 +110,20 @@ class Track:
             self.altitude_valid,
             self.velocity_valid,
         )
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    """A mission target: NED position about the origin, altitude above it (up, m), an optional
+    yaw to pass it with (None: free) and the acceptance radius (m)."""
+
+    north_m: float
+    east_m: float
+    yaw_rad: float | None = None
+    acceptance_radius_m: float = DEFAULT_ACCEPTANCE_RADIUS_M
+    alt_m: float = 0.0
+
+    @property
+    def position_m(self) -> np.ndarray:
+        """(2,) north/east, m."""
+        return np.array([self.north_m, self.east_m], dtype=float)

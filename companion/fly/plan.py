@@ -17,17 +17,17 @@ NAV_FENCE_POLYGON_VERTEX_EXCLUSION (5002, param1 vertex count) and NAV_FENCE_CIR
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from companion.state import Waypoint
 from mission.frames import GeoOrigin, geodetic_to_ned
 from mission.items import Mission
 from mission.zones import CircleZone, PolygonZone
 
 __all__ = [
     "FlightPlan",
-    "PlanWaypoint",
     "plan_from_mission",
     "plan_from_scenario",
     "with_yaws_from",
@@ -50,19 +50,8 @@ _REL_FRAMES = {
 
 
 @dataclass(frozen=True)
-class PlanWaypoint:
-    """A waypoint: NED position about the origin (alt_m up), optional yaw, acceptance radius."""
-
-    north_m: float
-    east_m: float
-    alt_m: float
-    yaw_rad: float | None
-    acceptance_radius_m: float
-
-
-@dataclass(frozen=True)
 class FlightPlan:
-    waypoints: tuple[PlanWaypoint, ...]
+    waypoints: tuple[Waypoint, ...]
     zones: tuple[CircleZone | PolygonZone, ...]
     origin: GeoOrigin
     source: str
@@ -102,8 +91,8 @@ def plan_from_mission(
             if math.isfinite(item.param2) and item.param2 > 0:
                 radius = float(item.param2)
         waypoints.append(
-            PlanWaypoint(
-                float(n), float(e), _alt_above_origin(item, origin, home_alt_amsl_m), yaw, radius
+            Waypoint(
+                float(n), float(e), yaw, radius, _alt_above_origin(item, origin, home_alt_amsl_m)
             )
         )
     zones = _fence_zones(fence, origin) if fence is not None else ()
@@ -140,12 +129,12 @@ def plan_from_scenario(scenario) -> FlightPlan:
     the start (where the SITL begins, the vehicle's home), so the targets are mission[1:], as
     in the mission the SITL serves."""
     waypoints = tuple(
-        PlanWaypoint(
+        Waypoint(
             float(w.north_m),
             float(w.east_m),
-            float(scenario.altitude_m),
             None if w.yaw_deg is None else math.radians(w.yaw_deg),
             float(w.acceptance_radius_m),
+            float(scenario.altitude_m),
         )
         for w in scenario.mission[1:]  # mission[0] is the start (the vehicle's home)
     )
@@ -163,5 +152,5 @@ def with_yaws_from(plan: FlightPlan, scenario, tolerance_m: float = 5.0) -> Flig
                 if sw.yaw_deg is not None:
                     yaw = math.radians(sw.yaw_deg)
                 break
-        out.append(PlanWaypoint(w.north_m, w.east_m, w.alt_m, yaw, w.acceptance_radius_m))
+        out.append(replace(w, yaw_rad=yaw))
     return FlightPlan(tuple(out), plan.zones, plan.origin, plan.source, plan.skipped_items)

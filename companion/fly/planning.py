@@ -96,11 +96,9 @@ class PlannerAdapter:
         extra = {} if self.offline_evals is None else {"offline_evals": self.offline_evals}
         config = self._config or PlannerConfig(limits=limits, deadline_s=self.deadline_s, **extra)
         start = Waypoint(float(north_m), float(east_m), float(course_rad), 0.0)
-        targets = [
-            Waypoint(w.north_m, w.east_m, w.yaw_rad, w.acceptance_radius_m)
-            for w in self.plan.waypoints
-        ]
-        self.planner = Planner([start, *targets], self.plan.zones, config, seed=self.seed)
+        self.planner = Planner(
+            [start, *self.plan.waypoints], self.plan.zones, config, seed=self.seed
+        )
 
     def reset(self) -> None:
         """Forget the planner (vehicle reboot): the next replan builds a new one from the

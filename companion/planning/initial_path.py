@@ -34,6 +34,7 @@ from companion.planning.lshade import lshade_cop
 from companion.planning.nurbs import NurbsCurve
 from companion.planning.problem import CurveProblem, PlanningLimits
 from companion.planning.zones import ZoneSet
+from companion.state import Waypoint
 
 __all__ = [
     "Waypoint",
@@ -47,18 +48,6 @@ __all__ = [
 ]
 
 DEGREE = 3
-
-
-@dataclass(frozen=True)
-class Waypoint:
-    north_m: float
-    east_m: float
-    yaw_rad: float | None = None
-    acceptance_radius_m: float = 50.0
-
-    @property
-    def position_m(self) -> np.ndarray:
-        return np.array([self.north_m, self.east_m], dtype=float)
 
 
 @dataclass(frozen=True)

@@ -10,12 +10,13 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from companion.fly.plan import FlightPlan, PlanWaypoint
+from companion.fly.plan import FlightPlan
 from companion.fly.planning import PlanOutcome
 from companion.fly.runner import FlyConfig, Runner
 from companion.fly.worker import JobResult
 from companion.guidance.vector_field import PathTable
 from companion.link import Link
+from companion.state import Waypoint
 from companion.takeover import Phase, TakeoverConfig
 from mission.frames import GeoOrigin
 from tests.companion.fly_support import FakeVehicle, ManualClock, MemoryPort
@@ -76,7 +77,7 @@ def setup(mode=10, takeover=False, on_complete="loiter", planner=None, worker=No
     vehicle = FakeVehicle(port, mode=mode)
     cfg = FlyConfig(takeover=TakeoverConfig(takeover=takeover, on_complete=on_complete))
     runner = Runner(link, cfg, status_out=None, worker=worker or InlineWorker())
-    plan = FlightPlan((PlanWaypoint(3000.0, 0.0, 120.0, None, 50.0),), (), ORIGIN, "test")
+    plan = FlightPlan((Waypoint(3000.0, 0.0, None, 50.0, 120.0),), (), ORIGIN, "test")
     # connect, then start
     for _ in range(20):
         vehicle.step_ms()
@@ -248,7 +249,7 @@ def fly_with(worker_factory):
     vehicle = FakeVehicle(port, mode=15)
     runner = Runner(link, FlyConfig(), status_out=None, worker=None)
     runner.worker = worker_factory(lambda: runner.now_s or 0.0)
-    plan = FlightPlan((PlanWaypoint(3000.0, 0.0, 120.0, None, 50.0),), (), ORIGIN, "test")
+    plan = FlightPlan((Waypoint(3000.0, 0.0, None, 50.0, 120.0),), (), ORIGIN, "test")
     fly(clock, link, vehicle, runner, 0.5)
     runner.start(plan, StatePlanner())
     fly(clock, link, vehicle, runner, 8.0)
@@ -292,7 +293,7 @@ def test_planner_log_lines_per_replan_with_the_path_when_it_changes():
     runner = Runner(
         link, FlyConfig(), status_out=None, worker=InlineWorker(), planner_log=PlannerLog(buf)
     )
-    plan = FlightPlan((PlanWaypoint(3000.0, 0.0, 120.0, None, 50.0),), (), ORIGIN, "test")
+    plan = FlightPlan((Waypoint(3000.0, 0.0, None, 50.0, 120.0),), (), ORIGIN, "test")
     fly(clock, link, vehicle, runner, 0.5)
     runner.start(plan, StatePlanner())
     fly(clock, link, vehicle, runner, 2.0)

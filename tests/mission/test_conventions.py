@@ -1,0 +1,35 @@
+"""mission.conventions: the global frames and their altitude references, mode names."""
+
+from __future__ import annotations
+
+import pytest
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from mission import conventions as c
+
+
+def test_global_frames_and_their_altitude_reference():
+    assert c.GLOBAL_FRAMES == {
+        mavlink.MAV_FRAME_GLOBAL,
+        mavlink.MAV_FRAME_GLOBAL_INT,
+        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
+        mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
+    }
+    assert c.altitude_amsl_m(c.FRAME_GLOBAL_INT, 970.0, 840.0) == 970.0
+    assert c.altitude_amsl_m(c.FRAME_GLOBAL_RELATIVE_ALT_INT, 120.0, 840.0) == 960.0
+    assert c.altitude_amsl_m(c.FRAME_GLOBAL_TERRAIN_ALT, 120.0, 840.0) == 960.0  # flat terrain
+    with pytest.raises(ValueError, match="not a global frame"):
+        c.altitude_amsl_m(mavlink.MAV_FRAME_LOCAL_NED, 10.0, 840.0)
+
+
+def test_arduplane_modes_round_trip_and_unknown_numbers_are_named():
+    assert c.ARDUPLANE_MODE_NUMBERS["GUIDED"] == 15 and c.ARDUPLANE_MODES[10] == "AUTO"
+    assert all(c.ARDUPLANE_MODE_NUMBERS[n] == k for k, n in c.ARDUPLANE_MODES.items())
+    assert c.arduplane_mode_name(99) == "MODE99"
+
+
+def test_waypoint_commands_are_the_flown_nav_items():
+    assert c.CMD_NAV_WAYPOINT in c.WAYPOINT_COMMANDS
+    assert c.CMD_NAV_RETURN_TO_LAUNCH not in c.WAYPOINT_COMMANDS
