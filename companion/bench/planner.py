@@ -371,9 +371,9 @@ def _closed_loop(quick: bool) -> tuple[dict, list, list]:
 def run(quick: bool) -> dict:
     import numpy as np
 
-    from companion.planning.basis import single_blas_thread
+    from companion.process import configure_planner_process
 
-    single_blas_thread()
+    configure_planner_process()
     t0 = time.perf_counter()
     print("swerve bench planner: closed loops", file=sys.stderr)
     loops, all_ms, recorded = _closed_loop(quick)

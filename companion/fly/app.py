@@ -80,7 +80,6 @@ def fly(args) -> int:  # noqa: C901 - linear start-up sequence
     def since() -> str:
         return f"[{time.monotonic() - t_start:.1f} s]"
 
-    sys.setswitchinterval(0.001)  # keep the I/O loop responsive next to the planner thread
     scenario = None
     if args.scenario:
         from mission.scenario import ScenarioError, builtin_names, load_builtin, load_scenario
@@ -119,9 +118,9 @@ def fly(args) -> int:  # noqa: C901 - linear start-up sequence
         _err(str(exc))
         return 2
 
-    from companion.planning.basis import single_blas_thread
+    from companion.process import configure_planner_process
 
-    single_blas_thread()
+    configure_planner_process(responsive_io=True)
     planner_options = dict(
         use_vo=not args.no_vo,
         seed=args.seed,

@@ -298,23 +298,3 @@ class SampledBasis:
     def curvature_from_derivatives(d1: np.ndarray, d2: np.ndarray) -> np.ndarray:
         """Unsigned curvature (N, m) from ``d1``, ``d2`` (N, m, d); see the module function."""
         return curvature_from_derivatives(d1, d2)
-
-
-def single_blas_thread() -> None:
-    """Limit OpenBLAS to one thread if its control function is reachable (no-op otherwise).
-
-    The batched evaluation is many small matrix products: OpenBLAS's threads only add
-    hand-off cost there, and on a busy 2-core machine they made it ~20x slower. Called by the
-    companion process and the planner benchmark at start-up (process-wide).
-    """
-    import ctypes
-    import glob
-    import os
-
-    libdir = os.path.join(os.path.dirname(os.path.dirname(np.__file__)), "numpy.libs")
-    for path in glob.glob(os.path.join(libdir, "libscipy_openblas*.so")):
-        lib = ctypes.CDLL(path)
-        for fn in ("scipy_openblas_set_num_threads64_", "openblas_set_num_threads"):
-            if hasattr(lib, fn):
-                getattr(lib, fn)(1)
-                return
