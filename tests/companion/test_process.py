@@ -15,10 +15,13 @@ def _run(code: str) -> str:
 
 def test_importing_the_planner_changes_nothing_process_wide():
     code = (
-        "import sys; from threadpoolctl import threadpool_info; before = sys.getswitchinterval()\n"
+        "import sys, numpy, scipy.interpolate\n"
+        "from threadpoolctl import threadpool_info\n"
+        "def state(): return sys.getswitchinterval(), [i['num_threads'] for i in threadpool_info()]\n"
+        "before = state()\n"
         "import companion.planning, companion.fly.runner, companion.sim.kinematic\n"
         "import companion.bench.planner\n"
-        "print(sys.getswitchinterval() == before)"
+        "print(state() == before)"
     )
     assert _run(code) == "True"
 
