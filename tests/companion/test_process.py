@@ -17,7 +17,8 @@ def test_importing_the_planner_changes_nothing_process_wide():
     code = (
         "import sys, numpy, scipy.interpolate\n"
         "from threadpoolctl import threadpool_info\n"
-        "def state(): return sys.getswitchinterval(), [i['num_threads'] for i in threadpool_info()]\n"
+        "def state():\n"
+        "    return sys.getswitchinterval(), [i['num_threads'] for i in threadpool_info()]\n"
         "before = state()\n"
         "import companion.planning, companion.fly.runner, companion.sim.kinematic\n"
         "import companion.bench.planner\n"
