@@ -52,8 +52,9 @@ from typing import Any
 import numpy as np
 from scipy.signal import savgol_filter
 
+from mission.conventions import DEFAULT_ACCEPTANCE_RADIUS_M
 from mission.truth import IntruderTrack, TruthLog, read_truth_log
-from mission.zones import CircleZone, PolygonZone
+from mission.zones import CircleZone, PolygonZone, ZoneSet
 
 __all__ = [
     "SUMMARY_KEYS",
@@ -141,61 +142,21 @@ def separation_episodes(
 # ----------------------------------------------------------------------------- zones
 
 
-def _segment_enters_circle(a: np.ndarray, b: np.ndarray, z: CircleZone) -> bool:
-    c = np.array([z.north_m, z.east_m])
-    ab = b - a
-    den = float(ab @ ab)
-    s = 0.0 if den == 0 else min(max(float((c - a) @ ab) / den, 0.0), 1.0)
-    return float(np.hypot(*(a + s * ab - c))) < z.radius_m
-
-
-def _segment_enters_polygon(a: np.ndarray, b: np.ndarray, z: PolygonZone) -> bool:
-    """Does the open segment ab contain a point strictly inside the polygon?"""
-    v = z.vertices
-    w = np.roll(v, -1, axis=0)
-    ab = b - a
-    params = [0.0, 1.0]
-    for p, q in zip(v, w, strict=True):
-        pq = q - p
-        den = ab[0] * pq[1] - ab[1] * pq[0]
-        if den == 0:
-            continue
-        ap = p - a
-        s = (ap[0] * pq[1] - ap[1] * pq[0]) / den
-        u = (ap[0] * ab[1] - ap[1] * ab[0]) / den
-        if 0.0 <= s <= 1.0 and 0.0 <= u <= 1.0:
-            params.append(float(s))
-    params = sorted(set(params))
-    mids = np.array([a + 0.5 * (s0 + s1) * ab for s0, s1 in zip(params, params[1:], strict=False)])
-    return bool(mids.size and z.contains(mids).any())
-
-
 def zone_episodes(own_ne: np.ndarray, zone: CircleZone | PolygonZone) -> int:
     """Incursion episodes of the sampled track (T, 2) into one zone (segments exact)."""
     if len(own_ne) == 0:
         return 0
-    inside = zone.contains(own_ne)
-    if isinstance(zone, CircleZone):
-        enter = _segment_enters_circle
-        lo = np.array([zone.north_m, zone.east_m]) - zone.radius_m
-        hi = lo + 2 * zone.radius_m
-    else:
-        enter = _segment_enters_polygon
-        lo, hi = zone.vertices.min(axis=0), zone.vertices.max(axis=0)
     a, b = own_ne[:-1], own_ne[1:]
+    lo, hi = zone.bbox
     near = np.all((np.minimum(a, b) <= hi) & (np.maximum(a, b) >= lo), axis=1)
+    enters = np.zeros(len(a), dtype=bool)
+    if near.any():
+        enters[near] = zone.segments_enter(a[near], b[near])
     # runs of True over [p0, s01, p1, s12, ...]: samples and the open segments between them
-    flags = [bool(inside[0])]
-    for k in range(1, len(own_ne)):
-        flags.append(bool(near[k - 1]) and enter(own_ne[k - 1], own_ne[k], zone))
-        flags.append(bool(inside[k]))
-    episodes = 0
-    prev = False
-    for f in flags:
-        if f and not prev:
-            episodes += 1
-        prev = f
-    return episodes
+    flags = np.empty(2 * len(own_ne) - 1, dtype=bool)
+    flags[0::2] = zone.contains(own_ne)
+    flags[1::2] = enters
+    return int(flags[0]) + int(np.count_nonzero(flags[1:] & ~flags[:-1]))
 
 
 def _zones_from_header(header: Mapping[str, Any]) -> list[CircleZone | PolygonZone]:
@@ -380,13 +341,15 @@ def score(
     incursions = sum(zone_episodes(own_ne, z) for z in zones)
     clearance = None
     if zones and len(own_ne):
-        clearance = float(min(np.min(z.clearance_m(own_ne)) for z in zones))
+        clearance = float(np.min(ZoneSet(tuple(zones)).signed_distance(own_ne)))
 
     wps = h.get("waypoints") or []
     first = int(h.get("first_scored_waypoint", 1))
     scored = wps[first:]
     wp_ne = np.array([[w["north_m"], w["east_m"]] for w in scored], dtype=float).reshape(-1, 2)
-    radii = np.array([w.get("acceptance_radius_m") or 50.0 for w in scored], dtype=float)
+    radii = np.array(
+        [w.get("acceptance_radius_m") or DEFAULT_ACCEPTANCE_RADIUS_M for w in scored], dtype=float
+    )
     reached_t = waypoints_reached(log.t_s, own_ne, wp_ne, radii)
 
     # the mission window: from the start until the last waypoint is reached (all of the log
