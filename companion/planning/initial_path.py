@@ -33,8 +33,8 @@ from companion.planning.basis import clamped_uniform_knots
 from companion.planning.lshade import lshade_cop
 from companion.planning.nurbs import NurbsCurve
 from companion.planning.problem import CurveProblem, PlanningLimits
-from companion.planning.zones import ZoneSet
 from companion.state import Waypoint
+from mission.zones import ZoneSet
 
 __all__ = [
     "Waypoint",

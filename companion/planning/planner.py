@@ -85,8 +85,8 @@ from companion.planning.problem import (
     PlanningLimits,
     traffic_violation,
 )
-from companion.planning.zones import ZoneSet
 from companion.state import Track, VehicleState
+from mission.zones import ZoneSet
 
 __all__ = ["PlannerConfig", "PlanResult", "Planner"]
 

@@ -66,7 +66,7 @@ import numpy as np
 
 from companion.planning.basis import SampledBasis, curvature_from_derivatives
 from companion.planning.nurbs import NurbsCurve
-from companion.planning.zones import ZoneSet
+from mission.zones import ZoneSet
 
 __all__ = ["PlanningLimits", "Intruders", "CurveProblem", "sample_parameters", "traffic_violation"]
 

@@ -21,10 +21,10 @@ import numpy as np
 from companion.guidance.vector_field import GuidanceParams, PathTable, guidance_command
 from companion.planning.initial_path import Waypoint
 from companion.planning.planner import Planner, PlannerConfig
-from companion.planning.zones import ZoneSet
 from companion.sim.dubins import DubinsParams, DubinsState, dubins_step
 from companion.sim.traffic import TrafficModel
 from companion.state import Track, VehicleState
+from mission.zones import ZoneSet
 
 __all__ = ["ClosedLoopResult", "run_closed_loop", "run_scenario", "frozen_clock"]
 

@@ -7,7 +7,7 @@ import pytest
 
 from companion.planning.initial_path import Waypoint, plan_leg, plan_legs, resolve_yaws
 from companion.planning.problem import PlanningLimits
-from companion.planning.zones import ZoneSet
+from mission.zones import ZoneSet
 
 LIM = PlanningLimits()
 

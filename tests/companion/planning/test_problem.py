@@ -9,7 +9,7 @@ from scipy.optimize import minimize_scalar
 from companion.planning.initial_path import plan_leg, straight_leg
 from companion.planning.nurbs import NurbsCurve
 from companion.planning.problem import CurveProblem, Intruders, PlanningLimits
-from companion.planning.zones import ZoneSet
+from mission.zones import ZoneSet
 
 LIM = PlanningLimits()
 GOAL = (np.array([1500.0, 800.0]), np.pi / 2)
