@@ -26,6 +26,10 @@ AIRSPEED_MIN..MAX, param3 acceleration), GUIDED_CHANGE_ALTITUDE (z in GLOBAL or
 GLOBAL_RELATIVE_ALT frames, param3 rate), SET_POSITION_TARGET_GLOBAL_INT (altitude only: lat/lon
 are ignored, as Plane does), SET_ATTITUDE_TARGET in GUIDED (the quaternion's roll, held 3 s;
 pitch, body rates and thrust are not emulated).
+
+Altitudes in global frames follow :func:`mission.conventions.altitude_above_origin_m` (AMSL in
+GLOBAL(_INT), above the current home in the relative and terrain frames); a COMMAND_LONG's
+position is above home, except DO_SET_HOME's, which is AMSL (ArduPilot's frame for it).
 """
 
 from __future__ import annotations
@@ -35,9 +39,17 @@ from collections.abc import Callable
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from fdm.autopilot import GLOBAL_FRAMES, GUIDED, LOITER, RTL, Autopilot
+from fdm.autopilot import GUIDED, LOITER, RTL, Autopilot
 from fdm.params import ParamStore
 from fdm.telemetry import DATA_STREAM_GROUPS, StreamScheduler, TelemetryEncoder
+from mission.conventions import (
+    FRAME_ALTITUDE,
+    FRAME_GLOBAL,
+    FRAME_GLOBAL_RELATIVE_ALT,
+    GLOBAL_FRAMES,
+    AltitudeReference,
+    altitude_above_origin_m,
+)
 from mission.frames import geodetic_to_ned
 
 __all__ = ["CommandHandler", "MESSAGE_IDS"]
@@ -53,8 +65,13 @@ MESSAGE_IDS: dict[str, int] = {
     name: getattr(_C, f"MAVLINK_MSG_ID_{name}") for name in TelemetryEncoder().names()
 }
 _NAMES_BY_ID = {v: k for k, v in MESSAGE_IDS.items()}
-_AMSL_FRAMES = {_C.MAV_FRAME_GLOBAL, _C.MAV_FRAME_GLOBAL_INT}
-_REL_FRAMES = GLOBAL_FRAMES - _AMSL_FRAMES
+#: GUIDED_CHANGE_ALTITUDE takes AMSL and above-home altitudes only (ArduPlane denies the rest).
+_CHANGE_ALTITUDE_FRAMES = frozenset(
+    frame for frame, ref in FRAME_ALTITUDE.items() if ref is not AltitudeReference.TERRAIN
+)
+#: The frame a COMMAND_LONG's position is in (it carries none): ArduPilot takes DO_SET_HOME's
+#: altitude as AMSL, every other position as above home.
+_COMMAND_LONG_FRAMES = {_C.MAV_CMD_DO_SET_HOME: FRAME_GLOBAL}
 _MAX_ALT_ABOVE_HOME_M = 10000.0
 _FTP_ACK, _FTP_NAK, _FTP_ERR_UNKNOWN_COMMAND = 128, 129, 7  # MAVLink FTP opcodes / errors
 
@@ -82,7 +99,7 @@ class _Cmd:
             self.x = int(round(lat * 1e7)) if ok else 2**31 - 1
             self.y = int(round(lon * 1e7)) if ok else 2**31 - 1
             self.z = msg.param7
-            self.frame = _C.MAV_FRAME_GLOBAL_RELATIVE_ALT
+            self.frame = _COMMAND_LONG_FRAMES.get(msg.command, FRAME_GLOBAL_RELATIVE_ALT)
 
 
 class CommandHandler:
@@ -275,21 +292,35 @@ class CommandHandler:
 
     # ------------------------------------------------------------------ positions
 
+    def _altitude_m(self, frame: int, z: float) -> float:
+        """``z`` in global ``frame`` -> altitude above the origin (``mission.conventions``'
+        frame rule); ValueError for a frame that is not global or a z that is not finite."""
+        if not _finite(z):
+            raise ValueError("altitude")
+        return altitude_above_origin_m(
+            frame,
+            z,
+            origin_alt_amsl_m=self.ap.origin.alt_amsl_m,
+            home_above_origin_m=self.ap.home_altitude_m(),
+        )
+
+    def _guided_altitude_m(self, frame: int, z: float) -> float:
+        """:meth:`_altitude_m` for a guided target, which must lie between home and
+        ``_MAX_ALT_ABOVE_HOME_M`` above it (ValueError otherwise)."""
+        alt = self._altitude_m(frame, z)
+        if not 0.0 <= alt - self.ap.home_altitude_m() <= _MAX_ALT_ABOVE_HOME_M:
+            raise ValueError("altitude")
+        return alt
+
     def _location_ned(self, x: int, y: int, z: float, frame: int) -> tuple[float, float, float]:
         """degE7 + z in ``frame`` -> (north_m, east_m, altitude above origin m); raises
         ValueError for anything out of range (-> DENIED)."""
         if frame not in GLOBAL_FRAMES:
             raise ValueError("frame")
-        if not (abs(x) <= 900_000_000 and abs(y) <= 1_800_000_000) or not _finite(z):
+        if not (abs(x) <= 900_000_000 and abs(y) <= 1_800_000_000):
             raise ValueError("location")
+        alt = self._guided_altitude_m(frame, z)
         origin = self.ap.origin
-        if frame in _AMSL_FRAMES:
-            alt = z - origin.alt_amsl_m
-        else:
-            alt = self.ap.home_altitude_m() + z
-        above_home = alt - self.ap.home_altitude_m()
-        if not 0.0 <= above_home <= _MAX_ALT_ABOVE_HOME_M:
-            raise ValueError("altitude")
         if x == 0 and y == 0:
             t, state = self.snapshot()
             return state.north_m, state.east_m, alt
@@ -345,18 +376,9 @@ class CommandHandler:
             return
         if msg.type_mask & _C.POSITION_TARGET_TYPEMASK_Z_IGNORE:
             return
-        if not _finite(msg.alt):
-            self.counters["bad_setpoints"] += 1
-            return
-        frame = msg.coordinate_frame
-        if frame in _AMSL_FRAMES:
-            alt = msg.alt - self.ap.origin.alt_amsl_m
-        elif frame in _REL_FRAMES:
-            alt = self.ap.home_altitude_m() + msg.alt
-        else:
-            self.counters["bad_setpoints"] += 1
-            return
-        if not 0.0 <= alt - self.ap.home_altitude_m() <= _MAX_ALT_ABOVE_HOME_M:
+        try:
+            alt = self._guided_altitude_m(msg.coordinate_frame, msg.alt)
+        except ValueError:
             self.counters["bad_setpoints"] += 1
             return
         self.ap.guided_altitude(alt)
@@ -413,15 +435,11 @@ class CommandHandler:
     def _change_altitude(self, cmd: _Cmd, now_s: float):
         if self.ap.mode != GUIDED:
             return FAILED, []
-        if not _finite(cmd.z) or cmd.z in (-1.0, 0.0):
+        if cmd.z in (-1.0, 0.0) or cmd.frame not in _CHANGE_ALTITUDE_FRAMES:
             return DENIED, []
-        if cmd.frame in (_C.MAV_FRAME_GLOBAL, _C.MAV_FRAME_GLOBAL_INT):
-            alt = cmd.z - self.ap.origin.alt_amsl_m
-        elif cmd.frame in (_C.MAV_FRAME_GLOBAL_RELATIVE_ALT, _C.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT):
-            alt = self.ap.home_altitude_m() + cmd.z
-        else:
-            return DENIED, []
-        if not 0.0 <= alt - self.ap.home_altitude_m() <= _MAX_ALT_ABOVE_HOME_M:
+        try:
+            alt = self._guided_altitude_m(cmd.frame, cmd.z)
+        except ValueError:
             return DENIED, []
         rate = cmd.p3 if _finite(cmd.p3) else 0.0
         self.ap.guided_altitude(alt, rate)
@@ -469,7 +487,7 @@ class CommandHandler:
             origin = self.ap.origin
             n, e, _ = geodetic_to_ned(cmd.x * 1e-7, cmd.y * 1e-7, origin.alt_amsl_m, origin)
             north, east = float(n), float(e)
-            alt = cmd.z - origin.alt_amsl_m if cmd.frame in _AMSL_FRAMES else cmd.z
+            alt = self._altitude_m(cmd.frame, cmd.z)
         self.ap.set_home(north, east, alt)
         if self.on_home_changed is not None:
             self.on_home_changed()

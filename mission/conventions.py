@@ -21,6 +21,8 @@ __all__ = [
     "ARDUPLANE_MODES",
     "ARDUPLANE_MODE_NUMBERS",
     "AltitudeReference",
+    "CMD_DO_CHANGE_SPEED",
+    "CMD_DO_JUMP",
     "CMD_NAV_FENCE_CIRCLE_EXCLUSION",
     "CMD_NAV_FENCE_CIRCLE_INCLUSION",
     "CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION",
@@ -33,6 +35,7 @@ __all__ = [
     "CMD_NAV_LOITER_UNLIM",
     "CMD_NAV_RALLY_POINT",
     "CMD_NAV_RETURN_TO_LAUNCH",
+    "CMD_NAV_SPLINE_WAYPOINT",
     "CMD_NAV_TAKEOFF",
     "CMD_NAV_WAYPOINT",
     "DEFAULT_ACCEPTANCE_RADIUS_M",
@@ -48,6 +51,7 @@ __all__ = [
     "MISSION_TYPE_MISSION",
     "MISSION_TYPE_RALLY",
     "WAYPOINT_COMMANDS",
+    "altitude_above_origin_m",
     "altitude_amsl_m",
     "arduplane_mode_name",
 ]
@@ -82,15 +86,31 @@ FRAME_ALTITUDE: dict[int, AltitudeReference] = {
 GLOBAL_FRAMES: frozenset[int] = frozenset(FRAME_ALTITUDE)
 
 
-def altitude_amsl_m(frame: int, z_m: float, home_alt_amsl_m: float) -> float:
-    """Altitude AMSL (m) of a ``z_m`` given in global ``frame`` (terrain taken as home's
-    elevation, see the module docstring). Raises ValueError for a frame that is not global."""
+def _reference(frame: int) -> AltitudeReference:
     reference = FRAME_ALTITUDE.get(int(frame))
     if reference is None:
         raise ValueError(f"frame {frame} is not a global frame (latitude/longitude/altitude)")
-    if reference is AltitudeReference.AMSL:
+    return reference
+
+
+def altitude_amsl_m(frame: int, z_m: float, home_alt_amsl_m: float) -> float:
+    """Altitude AMSL (m) of a ``z_m`` given in global ``frame`` (terrain taken as home's
+    elevation, see the module docstring). Raises ValueError for a frame that is not global."""
+    if _reference(frame) is AltitudeReference.AMSL:
         return float(z_m)
     return float(z_m) + float(home_alt_amsl_m)
+
+
+def altitude_above_origin_m(
+    frame: int, z_m: float, *, origin_alt_amsl_m: float, home_above_origin_m: float
+) -> float:
+    """Altitude (m, up) above a local frame's origin of a ``z_m`` given in global ``frame``,
+    for a side that keeps altitudes about an origin (the SITL): AMSL frames are taken from the
+    origin's AMSL altitude, home and terrain frames from home's height above the origin (the
+    same rule as :func:`altitude_amsl_m`). Raises ValueError for a frame that is not global."""
+    if _reference(frame) is AltitudeReference.AMSL:
+        return float(z_m) - float(origin_alt_amsl_m)
+    return float(home_above_origin_m) + float(z_m)
 
 
 # -- mission items --------------------------------------------------------------------------------
@@ -99,6 +119,7 @@ MISSION_TYPE_FENCE = _mav.MAV_MISSION_TYPE_FENCE
 MISSION_TYPE_RALLY = _mav.MAV_MISSION_TYPE_RALLY
 
 CMD_NAV_WAYPOINT = _mav.MAV_CMD_NAV_WAYPOINT
+CMD_NAV_SPLINE_WAYPOINT = _mav.MAV_CMD_NAV_SPLINE_WAYPOINT
 CMD_NAV_LOITER_UNLIM = _mav.MAV_CMD_NAV_LOITER_UNLIM
 CMD_NAV_LOITER_TURNS = _mav.MAV_CMD_NAV_LOITER_TURNS
 CMD_NAV_LOITER_TIME = _mav.MAV_CMD_NAV_LOITER_TIME
@@ -112,6 +133,8 @@ CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION = _mav.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_E
 CMD_NAV_FENCE_CIRCLE_INCLUSION = _mav.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION
 CMD_NAV_FENCE_CIRCLE_EXCLUSION = _mav.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION
 CMD_NAV_RALLY_POINT = _mav.MAV_CMD_NAV_RALLY_POINT
+CMD_DO_JUMP = _mav.MAV_CMD_DO_JUMP
+CMD_DO_CHANGE_SPEED = _mav.MAV_CMD_DO_CHANGE_SPEED
 
 #: Mission items a planner flies through as waypoints, at their positions (the loiters too: the
 #: companion passes them; the autopilot in AUTO would circle).

@@ -12,6 +12,7 @@ from fdm.aircraft import AircraftState
 from fdm.autopilot import AUTO, GUIDED, LOITER, RTL, Autopilot
 from fdm.commands import CommandHandler
 from fdm.endpoint import MavlinkFramer
+from fdm.navigation import Bank, Course, Leg, Loiter
 from fdm.params import DEFAULT_PARAMS, ParamStore
 from fdm.telemetry import CAPABILITIES, StreamScheduler, TelemetryEncoder
 from mission.frames import GeoOrigin, geodetic_to_ned, ned_to_geodetic
@@ -152,7 +153,7 @@ def test_do_reposition_needs_flag_outside_guided(rig):
     assert result(handler, msg) == M.MAV_RESULT_ACCEPTED
     assert ap.mode == GUIDED
     demand = ap.update(st)
-    assert demand.kind == "loiter"
+    assert isinstance(demand, Loiter)
     assert demand.center_ne == pytest.approx((1500.0, -300.0), abs=0.05)
     assert demand.altitude_m == pytest.approx(150.0)
     assert demand.radius_m == pytest.approx(abs(rig[2].get("WP_LOITER_RAD")))
@@ -190,12 +191,12 @@ def test_guided_change_heading(rig):
         assert result(handler, cint(heading, *bad)) == M.MAV_RESULT_DENIED, bad
     assert result(handler, cint(heading, 0, 270.0, 2.0)) == M.MAV_RESULT_ACCEPTED
     demand = ap.update(st)
-    assert demand.kind == "course"
+    assert isinstance(demand, Course)
     assert math.degrees(demand.course_rad) == pytest.approx(-90.0)
     assert math.tan(demand.max_roll_rad) * 9.80665 == pytest.approx(2.0)
     # no timeout: still a heading demand much later
     later = state(t=3600.0)
-    assert ap.update(later).kind == "course"
+    assert isinstance(ap.update(later), Course)
 
 
 def test_guided_change_speed_and_altitude(rig):
@@ -355,6 +356,21 @@ def test_set_home_moves_rtl_target(rig):
     assert result(handler, cint(M.MAV_CMD_DO_SET_HOME, 0, x=0, y=0, z=900.0)) == 2
 
 
+def test_set_home_altitude_frames_as_arduplane(rig):
+    """DO_SET_HOME's z: AMSL in GLOBAL frames and in COMMAND_LONG (ArduPilot's frame for it),
+    above the current home in the relative frames."""
+    handler, ap, _, _, _ = rig
+    x, y = latlon_e7(500.0, 0.0)
+    amsl = cint(M.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, x, y, 900.0, frame=M.MAV_FRAME_GLOBAL_INT)
+    assert result(handler, amsl) == M.MAV_RESULT_ACCEPTED
+    assert ap.home_altitude_m() == pytest.approx(50.0)  # above the origin (850 m AMSL)
+    rel = cint(M.MAV_CMD_DO_SET_HOME, 0, x=x, y=y, z=20.0, frame=M.MAV_FRAME_GLOBAL_RELATIVE_ALT)
+    assert result(handler, rel) == M.MAV_RESULT_ACCEPTED
+    assert ap.home_altitude_m() == pytest.approx(70.0)
+    assert result(handler, long(M.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, x * 1e-7, y * 1e-7, 860.0)) == 0
+    assert ap.home_altitude_m() == pytest.approx(10.0)
+
+
 def test_set_attitude_target_banks_for_three_seconds_in_guided(rig):
     handler, ap, _, _, _ = rig
 
@@ -364,18 +380,18 @@ def test_set_attitude_target_banks_for_three_seconds_in_guided(rig):
         return wire(M.MAVLink_set_attitude_target_message(0, 1, 1, mask, q, 0, 0, 0, 0.5))
 
     handler.handle(attitude(20.0), 1.0)
-    assert ap.update(state(t=1.0)).kind == "waypoint"  # AUTO: ignored
+    assert isinstance(ap.update(state(t=1.0)), Leg)  # AUTO: ignored
     ap.set_mode(GUIDED)
     handler.handle(attitude(20.0), 1.0)
     demand = ap.update(state(t=2.0))
-    assert demand.kind == "roll" and math.degrees(demand.roll_rad) == pytest.approx(20.0)
-    assert ap.update(state(t=3.9)).kind == "roll"
-    assert ap.update(state(t=4.1)).kind == "loiter"  # 3 s hold expired
+    assert isinstance(demand, Bank) and math.degrees(demand.roll_rad) == pytest.approx(20.0)
+    assert isinstance(ap.update(state(t=3.9)), Bank)
+    assert isinstance(ap.update(state(t=4.1)), Loiter)  # 3 s hold expired
     handler.handle(attitude(80.0), 5.0)
     assert math.degrees(ap.update(state(t=5.0)).roll_rad) == pytest.approx(45.0)  # limit
     handler.handle(attitude(0.0, q=[NAN, 0.0, 0.0, 0.0]), 9.0)
     handler.handle(attitude(10.0, mask=M.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE), 9.0)
-    assert ap.update(state(t=9.0)).kind == "loiter"
+    assert isinstance(ap.update(state(t=9.0)), Loiter)
     assert handler.counters["bad_setpoints"] == 1
 
 

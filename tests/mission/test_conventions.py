@@ -33,3 +33,18 @@ def test_arduplane_modes_round_trip_and_unknown_numbers_are_named():
 def test_waypoint_commands_are_the_flown_nav_items():
     assert c.CMD_NAV_WAYPOINT in c.WAYPOINT_COMMANDS
     assert c.CMD_NAV_RETURN_TO_LAUNCH not in c.WAYPOINT_COMMANDS
+
+
+def test_altitude_above_origin_follows_the_same_frame_rule():
+    def above(frame, z):
+        return c.altitude_above_origin_m(
+            frame, z, origin_alt_amsl_m=800.0, home_above_origin_m=40.0
+        )
+
+    assert above(c.FRAME_GLOBAL, 970.0) == 170.0
+    assert above(c.FRAME_GLOBAL_RELATIVE_ALT_INT, 120.0) == 160.0
+    assert above(c.FRAME_GLOBAL_TERRAIN_ALT_INT, 120.0) == 160.0
+    for frame in c.GLOBAL_FRAMES:  # the same answer as via AMSL
+        assert above(frame, 120.0) == c.altitude_amsl_m(frame, 120.0, 840.0) - 800.0
+    with pytest.raises(ValueError, match="not a global frame"):
+        above(mavlink.MAV_FRAME_LOCAL_NED, 10.0)
