@@ -3,12 +3,14 @@
 Inputs: the aircraft state (``fdm.aircraft.AircraftState``; SI, NED about the scenario origin)
 at the navigation rate (the sim calls :meth:`Autopilot.update` at 20 Hz), mode/arming/guided
 requests from :mod:`fdm.commands`, the mission (``mission.items.MissionItem`` tuples, seq 0 =
-home) from the mission server, and GCS heartbeats. Outputs: a :class:`NavDemand` per update
-(what the navigation law must fly: a leg, a loiter circle, a course, a fixed bank, or sticks
-centred, plus altitude and airspeed targets) and a queue of :class:`Event` (STATUSTEXT,
-MISSION_CURRENT, MISSION_ITEM_REACHED, mode changes) drained by the sim. State: mode, armed,
-home, the mission cursor (a :class:`fdm.mission_runner.MissionRunner`, ``.mission``), guided
-target, speed/altitude overrides, failsafe timers.
+home) from the mission server, and GCS heartbeats. Outputs: a
+:data:`fdm.navigation.NavDemand` per update (what the navigation law must fly: a leg, a loiter
+circle, a course, a fixed bank, or sticks centred, plus altitude and airspeed targets) and a
+queue of :class:`Event` (STATUSTEXT, MISSION_CURRENT, MISSION_ITEM_REACHED, mode changes)
+drained by the sim. State: mode, armed, home, the mission cursor (a
+:class:`fdm.mission_runner.MissionRunner`, ``.mission``), the guided target (one
+:class:`GuidedTarget`, replaced as a whole), the bank override, the mode target, the speed
+override, failsafe timers.
 
 Pure: time is the state's ``t_s`` (sim time) or an explicit ``now_s``; no sockets, no clocks,
 no JSBSim. Mode numbers are ArduPlane's custom_mode (see :data:`fdm.telemetry.MODE_NUMBERS`).
@@ -35,17 +37,19 @@ Behaviour (ArduPlane 4.x where it applies, checked against ArduPlane's sources):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from fdm.mission_runner import GLOBAL_FRAMES, MissionRunner, Target
+from fdm.mission_runner import MissionRunner, Target
+from fdm.navigation import Bank, Course, Leg, Loiter, Manual, NavDemand
 from fdm.params import ParamStore
 from fdm.telemetry import MODE_NAMES, MODE_NUMBERS
+from mission.conventions import CMD_NAV_WAYPOINT
 from mission.frames import GeoOrigin, ned_to_geodetic
 from mission.items import MissionItem
 
-__all__ = ["Home", "NavDemand", "Event", "Autopilot", "FLIGHT_MODES", "GLOBAL_FRAMES"]
+__all__ = ["Home", "Event", "Autopilot", "GuidedTarget", "Slew", "FLIGHT_MODES"]
 
 MANUAL, CIRCLE, FBWA, AUTO, RTL, LOITER, TAKEOFF, GUIDED = (
     MODE_NUMBERS[n]
@@ -72,25 +76,6 @@ class Home:
 
 
 @dataclass(frozen=True)
-class NavDemand:
-    """What to fly now. ``kind``: "waypoint" (prev_ne -> next_ne), "loiter" (center_ne,
-    radius_m, clockwise), "course" (course_rad, bank limited to max_roll_rad), "roll"
-    (roll_rad held), "manual" (sticks centred). Altitude is above the origin (up, m)."""
-
-    kind: str
-    altitude_m: float
-    airspeed_m_s: float
-    prev_ne: tuple[float, float] | None = None
-    next_ne: tuple[float, float] | None = None
-    center_ne: tuple[float, float] | None = None
-    radius_m: float = 0.0
-    clockwise: bool = True
-    course_rad: float = 0.0
-    roll_rad: float = 0.0
-    max_roll_rad: float = math.inf
-
-
-@dataclass(frozen=True)
 class Event:
     """Something the sim must tell the world: kind "statustext" (severity, text),
     "mission_current" (seq), "item_reached" (seq), "mode_change" (mode name)."""
@@ -102,7 +87,66 @@ class Event:
     text: str = ""
 
 
-_Target = Target
+@dataclass(frozen=True)
+class Slew:
+    """A demand moving to ``goal`` at ``rate`` units per second of sim time (0: at once).
+    ``t_s``: the sim time it was last stepped (None: not yet; the first step moves nothing)."""
+
+    value: float
+    goal: float
+    rate: float = 0.0
+    t_s: float | None = None
+
+    def step(self, t_s: float) -> Slew:
+        dt = 0.0 if self.t_s is None else max(t_s - self.t_s, 0.0)
+        step = self.rate * dt
+        value = self.value + max(-step, min(step, self.goal - self.value))
+        return Slew(value, self.goal, self.rate, t_s)
+
+
+@dataclass(frozen=True)
+class Heading:
+    """GUIDED_CHANGE_HEADING: a course over ground (radians) flown with a bank limit."""
+
+    course_rad: float
+    max_roll_rad: float = math.inf
+
+
+@dataclass(frozen=True)
+class GuidedTarget:
+    """What GUIDED flies, one value replaced as a whole at each request and each step.
+
+    ``point``: the point flown to and circled; its ``altitude_m`` is the altitude demand.
+    ``heading``: a course demand that replaces the point's circle (None: circle the point).
+    ``altitude``: an altitude slew under way (GUIDED_CHANGE_ALTITUDE with a rate), moving
+    ``point.altitude_m``; None when there is none. ``airspeed``: the airspeed demand and its
+    slew (None: the cruise airspeed). ``step_t_s``: the sim time of the last GUIDED step
+    (a new altitude slew counts from it)."""
+
+    point: Target
+    heading: Heading | None = None
+    altitude: Slew | None = None
+    airspeed: Slew | None = None
+    step_t_s: float | None = None
+
+    def stepped(self, t_s: float) -> GuidedTarget:
+        """The target at sim time ``t_s``: slews advanced."""
+        airspeed = None if self.airspeed is None else self.airspeed.step(t_s)
+        point, altitude = self.point, self.altitude
+        if altitude is not None:
+            altitude = altitude.step(t_s)
+            point = replace(point, altitude_m=altitude.value)
+            if altitude.value == altitude.goal:
+                altitude = None
+        return GuidedTarget(point, self.heading, altitude, airspeed, t_s)
+
+
+@dataclass(frozen=True)
+class BankOverride:
+    """SET_ATTITUDE_TARGET in GUIDED: hold ``roll_rad`` until sim time ``until_s``."""
+
+    roll_rad: float
+    until_s: float
 
 
 class Autopilot:
@@ -143,19 +187,11 @@ class Autopilot:
             on_speed=self.set_speed_override,
         )
         # guided and mode targets
-        self._guided: _Target | None = None
-        self._guided_course_rad: float | None = None
-        self._guided_course_max_roll = math.inf
-        self._guided_speed_m_s: float | None = None
-        self._guided_speed_target: float | None = None
-        self._guided_speed_accel = 0.0
-        self._guided_alt_target: float | None = None
-        self._guided_alt_rate = 0.0
-        self._mode_target: _Target | None = None
+        self._guided: GuidedTarget | None = None  # set on entering GUIDED
+        self._bank_override: BankOverride | None = None
+        self._mode_target: Target | None = None
         self._hold_altitude_m = 0.0
         self._speed_override_m_s: float | None = None
-        self._forced_roll_rad = 0.0
-        self._forced_roll_until_s = -math.inf
         # failsafe
         self._last_gcs_heartbeat_s: float | None = None
         # telemetry-facing outputs
@@ -164,6 +200,7 @@ class Autopilot:
         self.wp_distance_m = 0.0
         self.altitude_error_m = 0.0
         self.airspeed_error_m_s = 0.0
+        self._target_ned: tuple[float, float, float] | None = None
         self._requested_mode = mode
 
     # ------------------------------------------------------------------ bookkeeping
@@ -282,17 +319,13 @@ class Autopilot:
         self._mode_target = None
         if mode == GUIDED:
             if entering:
-                self._guided = _Target(pn, pe, alt)
-                self._guided_course_rad = None
-                self._guided_speed_m_s = None
-                self._guided_speed_target = None
-                self._guided_alt_target = None
+                self._guided = GuidedTarget(Target(pn, pe, alt))
         elif mode == LOITER:
-            self._mode_target = _Target(pn, pe, alt)
+            self._mode_target = Target(pn, pe, alt)
         elif mode == RTL:
             self._mode_target = self._rtl_target(alt)
         elif mode == TAKEOFF:
-            self._mode_target = _Target(
+            self._mode_target = Target(
                 pn, pe, max(alt, self.home_altitude_m() + _TAKEOFF_MIN_ALT_M)
             )
         elif mode == AUTO:
@@ -305,10 +338,10 @@ class Autopilot:
             self._events.append(Event("mode_change", self._t_s, text=self.mode_name))
         return True
 
-    def _rtl_target(self, current_alt: float) -> _Target:
+    def _rtl_target(self, current_alt: float) -> Target:
         rtl_alt = self.params.get("RTL_ALTITUDE")
         alt = current_alt if rtl_alt < 0 else self.home_altitude_m() + rtl_alt
-        return _Target(self.home.north_m, self.home.east_m, alt)
+        return Target(self.home.north_m, self.home.east_m, alt)
 
     # -- mission -------------------------------------------------------------------------
 
@@ -346,6 +379,13 @@ class Autopilot:
 
     # -- guided ----------------------------------------------------------------------------
 
+    def _guided_now(self) -> GuidedTarget:
+        """The guided target, or one at the current position and altitude (before GUIDED)."""
+        if self._guided is not None:
+            return self._guided
+        pn, pe = self._pos_ne()
+        return GuidedTarget(Target(pn, pe, self._altitude_now()))
+
     def guided_reposition(
         self,
         north_m: float,
@@ -354,47 +394,48 @@ class Autopilot:
         radius_m: float | None = None,
         clockwise: bool | None = None,
     ) -> None:
-        """Fly to and circle this point (GUIDED must be active or being entered)."""
-        self._guided = _Target(north_m, east_m, altitude_m, radius_m, clockwise)
-        self._guided_course_rad = None
-        self._guided_alt_target = None
+        """Fly to and circle this point (GUIDED must be active or being entered); cancels a
+        heading and an altitude slew, keeps the airspeed demand."""
+        g = self._guided_now()
+        point = Target(north_m, east_m, altitude_m, radius_m, clockwise)
+        self._guided = replace(g, point=point, heading=None, altitude=None)
 
     def guided_heading(self, course_rad: float, lateral_accel_m_s2: float) -> None:
-        self._guided_course_rad = course_rad
+        """Hold a course (radians) with at most ``lateral_accel_m_s2`` (>= 1e3: no limit);
+        the point moves to here at the current altitude demand."""
         accel = max(lateral_accel_m_s2, 0.05)
-        self._guided_course_max_roll = math.atan2(accel, 9.80665) if accel < 1e3 else math.inf
-        alt = self._guided.altitude_m if self._guided is not None else self._altitude_now()
+        max_roll = math.atan2(accel, 9.80665) if accel < 1e3 else math.inf
+        g = self._guided_now()
         pn, pe = self._pos_ne()
-        self._guided = _Target(pn, pe, alt)
+        point = Target(pn, pe, g.point.altitude_m)
+        self._guided = replace(g, point=point, heading=Heading(course_rad, max_roll))
 
     def guided_roll(self, roll_rad: float, now_s: float, hold_s: float = 3.0) -> None:
         """SET_ATTITUDE_TARGET in GUIDED: hold this bank for ``hold_s`` (ArduPlane: 3 s), then
         back to the guided target."""
         limit = math.radians(self.params.get("ROLL_LIMIT_DEG"))
-        self._forced_roll_rad = max(-limit, min(limit, roll_rad))
-        self._forced_roll_until_s = now_s + hold_s
+        self._bank_override = BankOverride(max(-limit, min(limit, roll_rad)), now_s + hold_s)
 
     def guided_speed(self, airspeed_m_s: float, accel_m_s2: float) -> None:
-        current = self._guided_speed_m_s or self.cruise_airspeed_m_s()
-        self._guided_speed_target = airspeed_m_s
-        self._guided_speed_accel = abs(accel_m_s2) if accel_m_s2 else 0.0
-        if self._guided_speed_accel == 0.0:
-            self._guided_speed_m_s = airspeed_m_s
+        """New airspeed demand, slewed at ``accel_m_s2`` (0: at once) from the current one."""
+        g = self._guided_now()
+        rate = abs(accel_m_s2) if accel_m_s2 else 0.0
+        if g.airspeed is None:
+            current, t_s = self.cruise_airspeed_m_s(), None
         else:
-            self._guided_speed_m_s = current
+            current, t_s = g.airspeed.value, g.airspeed.t_s
+        value = airspeed_m_s if rate == 0.0 else current
+        self._guided = replace(g, airspeed=Slew(value, airspeed_m_s, rate, t_s))
 
     def guided_altitude(self, altitude_m: float, rate_m_s: float = 0.0) -> None:
         """New guided altitude (above the origin); ``rate_m_s`` 0 = step."""
-        if self._guided is None:
-            pn, pe = self._pos_ne()
-            self._guided = _Target(pn, pe, altitude_m)
+        g = self._guided_now()
         if rate_m_s and math.isfinite(rate_m_s):
-            self._guided_alt_target = altitude_m
-            self._guided_alt_rate = abs(rate_m_s)
+            slew = Slew(g.point.altitude_m, altitude_m, abs(rate_m_s), g.step_t_s)
+            self._guided = replace(g, altitude=slew)
         else:
-            self._guided_alt_target = None
-            g = self._guided
-            self._guided = _Target(g.north_m, g.east_m, altitude_m, g.radius_m, g.clockwise)
+            point = replace(g.point, altitude_m=altitude_m)
+            self._guided = replace(g, point=point, altitude=None)
 
     def change_mission_altitude(self, altitude_m: float) -> None:
         """MISSION_ITEM current=3: change the current target's altitude."""
@@ -403,22 +444,14 @@ class Autopilot:
         elif self.mode == AUTO:
             self.mission.change_altitude(altitude_m)
         elif self._mode_target is not None:
-            t = self._mode_target
-            self._mode_target = _Target(t.north_m, t.east_m, altitude_m, t.radius_m, t.clockwise)
+            self._mode_target = replace(self._mode_target, altitude_m=altitude_m)
 
     # ------------------------------------------------------------------ control step
 
-    def _loiter_demand(self, target: _Target, airspeed: float) -> NavDemand:
+    def _loiter_demand(self, target: Target, airspeed: float) -> Loiter:
         radius = target.radius_m or self.loiter_radius_m()
         cw = self.loiter_clockwise() if target.clockwise is None else target.clockwise
-        return NavDemand(
-            "loiter",
-            target.altitude_m,
-            airspeed,
-            center_ne=(target.north_m, target.east_m),
-            radius_m=radius,
-            clockwise=cw,
-        )
+        return Loiter(target.altitude_m, airspeed, (target.north_m, target.east_m), radius, cw)
 
     def update(self, state) -> NavDemand:
         """One control step at sim time ``state.t_s``: advance the mode logic, return the
@@ -433,81 +466,46 @@ class Autopilot:
         cruise = self.cruise_airspeed_m_s()
         mode = self.mode
         demand: NavDemand
-        target: _Target | None = None
+        target: Target | None = None
         if mode == AUTO:
             if not self.mission.step(state, self.loiter_radius_m()):
                 self._mission_complete()
                 return self.update(state)
             target = self.mission.target
             cruise = self.cruise_airspeed_m_s()  # DO_CHANGE_SPEED may just have acted
-            if self.mission.nav_item.command == _C.MAV_CMD_NAV_WAYPOINT:
-                demand = NavDemand(
-                    "waypoint",
-                    target.altitude_m,
-                    cruise,
-                    prev_ne=self.mission.prev_ne,
-                    next_ne=(target.north_m, target.east_m),
-                )
+            if self.mission.nav_item.command == CMD_NAV_WAYPOINT:
+                next_ne = (target.north_m, target.east_m)
+                demand = Leg(target.altitude_m, cruise, self.mission.prev_ne, next_ne)
             else:
                 demand = self._loiter_demand(target, cruise)
         elif mode == GUIDED:
-            speed = self._guided_speed_step(state, cruise)
-            self._guided_altitude_step(state)
-            target = self._guided
-            if state.t_s < self._forced_roll_until_s:
-                demand = NavDemand("roll", target.altitude_m, speed, roll_rad=self._forced_roll_rad)
-                target = None
-            elif self._guided_course_rad is not None:
-                demand = NavDemand(
-                    "course",
-                    target.altitude_m,
-                    speed,
-                    course_rad=self._guided_course_rad,
-                    max_roll_rad=self._guided_course_max_roll,
-                )
-                target = None
-            else:
-                demand = self._loiter_demand(target, speed)
+            demand, target = self._guided_demand(state.t_s, cruise)
         elif mode in (LOITER, RTL, TAKEOFF):
             target = self._mode_target
             demand = self._loiter_demand(target, cruise)
         elif mode == CIRCLE:
             roll = math.radians(self.params.get("ROLL_LIMIT_DEG")) / 3.0
-            demand = NavDemand("roll", self._hold_altitude_m, cruise, roll_rad=roll)
+            demand = Bank(self._hold_altitude_m, cruise, roll)
         elif mode == FBWA:
-            demand = NavDemand("roll", self._hold_altitude_m, cruise, roll_rad=0.0)
+            demand = Bank(self._hold_altitude_m, cruise, 0.0)
         else:
-            demand = NavDemand("manual", self._hold_altitude_m, cruise)
+            demand = Manual(self._hold_altitude_m, cruise)
         self._update_outputs(state, demand, target)
         return demand
 
-    def _guided_speed_step(self, state, cruise: float) -> float:
-        if self._guided_speed_m_s is None:
-            return cruise
-        target = self._guided_speed_target
-        if target is not None and self._guided_speed_accel > 0.0:
-            dt = max(state.t_s - getattr(self, "_last_speed_t", state.t_s), 0.0)
-            step = self._guided_speed_accel * dt
-            diff = target - self._guided_speed_m_s
-            self._guided_speed_m_s += max(-step, min(step, diff))
-        self._last_speed_t = state.t_s
-        return self._guided_speed_m_s
+    def _guided_demand(self, t_s: float, cruise: float) -> tuple[NavDemand, Target | None]:
+        """GUIDED's demand at ``t_s`` (slews stepped) and the point it flies to, if any."""
+        g = self._guided = self._guided_now().stepped(t_s)
+        speed = cruise if g.airspeed is None else g.airspeed.value
+        altitude = g.point.altitude_m
+        bank = self._bank_override
+        if bank is not None and t_s < bank.until_s:
+            return Bank(altitude, speed, bank.roll_rad), None
+        if g.heading is not None:
+            return Course(altitude, speed, g.heading.course_rad, g.heading.max_roll_rad), None
+        return self._loiter_demand(g.point, speed), g.point
 
-    def _guided_altitude_step(self, state) -> None:
-        goal = self._guided_alt_target
-        g = self._guided
-        if goal is None or g is None:
-            self._last_alt_t = state.t_s
-            return
-        dt = max(state.t_s - getattr(self, "_last_alt_t", state.t_s), 0.0)
-        self._last_alt_t = state.t_s
-        step = self._guided_alt_rate * dt
-        alt = g.altitude_m + max(-step, min(step, goal - g.altitude_m))
-        if alt == goal:
-            self._guided_alt_target = None
-        self._guided = _Target(g.north_m, g.east_m, alt, g.radius_m, g.clockwise)
-
-    def _update_outputs(self, state, demand: NavDemand, target: _Target | None) -> None:
+    def _update_outputs(self, state, demand: NavDemand, target: Target | None) -> None:
         self.altitude_error_m = demand.altitude_m - state.altitude_m
         self.airspeed_error_m_s = demand.airspeed_m_s - state.airspeed_m_s
         if target is not None:
@@ -517,13 +515,13 @@ class Autopilot:
             self._target_ned = (target.north_m, target.east_m, -target.altitude_m)
         else:
             self.wp_distance_m = 0.0
-            self.target_bearing_rad = demand.course_rad if demand.kind == "course" else 0.0
+            self.target_bearing_rad = demand.course_rad if isinstance(demand, Course) else 0.0
             self._target_ned = None
 
     @property
     def target_ned(self) -> tuple[float, float, float] | None:
         """The point being flown to / circled (north, east, down), or None."""
-        return getattr(self, "_target_ned", None)
+        return self._target_ned
 
     @property
     def target_global(self) -> tuple[float, float, float] | None:

@@ -26,42 +26,43 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from pymavlink.dialects.v20 import ardupilotmega as mavlink
-
+from fdm.navigation import waypoint_reached
 from fdm.params import ParamStore
+from mission.conventions import (
+    CMD_DO_CHANGE_SPEED,
+    CMD_DO_JUMP,
+    CMD_NAV_LAND,
+    CMD_NAV_LOITER_TIME,
+    CMD_NAV_LOITER_TO_ALT,
+    CMD_NAV_LOITER_TURNS,
+    CMD_NAV_LOITER_UNLIM,
+    CMD_NAV_RETURN_TO_LAUNCH,
+    CMD_NAV_TAKEOFF,
+    CMD_NAV_WAYPOINT,
+    FRAME_ALTITUDE,
+    AltitudeReference,
+    altitude_above_origin_m,
+)
 from mission.frames import GeoOrigin, geodetic_to_ned
 from mission.items import MissionItem
 
-__all__ = ["Target", "MissionRunner", "NAV_COMMANDS", "GLOBAL_FRAMES"]
+__all__ = ["Target", "MissionRunner", "NAV_COMMANDS"]
 
-_C = mavlink
-_GLOBAL_FRAMES_AMSL = {_C.MAV_FRAME_GLOBAL, _C.MAV_FRAME_GLOBAL_INT}
-_GLOBAL_FRAMES_REL = {
-    _C.MAV_FRAME_GLOBAL_RELATIVE_ALT,
-    _C.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-    _C.MAV_FRAME_GLOBAL_TERRAIN_ALT,
-    _C.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
-}
-GLOBAL_FRAMES = frozenset(_GLOBAL_FRAMES_AMSL | _GLOBAL_FRAMES_REL)
+#: The NAV items this emulator flies (every other item is a DO item: acted on or skipped).
 NAV_COMMANDS = frozenset(
     {
-        _C.MAV_CMD_NAV_WAYPOINT,
-        _C.MAV_CMD_NAV_LOITER_UNLIM,
-        _C.MAV_CMD_NAV_LOITER_TURNS,
-        _C.MAV_CMD_NAV_LOITER_TIME,
-        _C.MAV_CMD_NAV_RETURN_TO_LAUNCH,
-        _C.MAV_CMD_NAV_LAND,
-        _C.MAV_CMD_NAV_TAKEOFF,
-        _C.MAV_CMD_NAV_LOITER_TO_ALT,
+        CMD_NAV_WAYPOINT,
+        CMD_NAV_LOITER_UNLIM,
+        CMD_NAV_LOITER_TURNS,
+        CMD_NAV_LOITER_TIME,
+        CMD_NAV_RETURN_TO_LAUNCH,
+        CMD_NAV_LAND,
+        CMD_NAV_TAKEOFF,
+        CMD_NAV_LOITER_TO_ALT,
     }
 )
-_LOITERS = (
-    _C.MAV_CMD_NAV_LOITER_UNLIM,
-    _C.MAV_CMD_NAV_LOITER_TIME,
-    _C.MAV_CMD_NAV_LOITER_TURNS,
-    _C.MAV_CMD_NAV_LOITER_TO_ALT,
-)
-_NEVER_DONE = (_C.MAV_CMD_NAV_LOITER_UNLIM, _C.MAV_CMD_NAV_RETURN_TO_LAUNCH, _C.MAV_CMD_NAV_LAND)
+_LOITERS = (CMD_NAV_LOITER_UNLIM, CMD_NAV_LOITER_TIME, CMD_NAV_LOITER_TURNS, CMD_NAV_LOITER_TO_ALT)
+_NEVER_DONE = (CMD_NAV_LOITER_UNLIM, CMD_NAV_RETURN_TO_LAUNCH, CMD_NAV_LAND)
 
 
 @dataclass(frozen=True)
@@ -73,17 +74,6 @@ class Target:
     altitude_m: float
     radius_m: float | None = None  # None: WP_LOITER_RAD
     clockwise: bool | None = None  # None: sign of WP_LOITER_RAD
-
-
-def passed_point(here: tuple[float, float], prev: tuple[float, float] | None, target) -> bool:
-    """True once ``here`` is beyond the line through the target perpendicular to the leg."""
-    if prev is None:
-        return False
-    ln, le = target.north_m - prev[0], target.east_m - prev[1]
-    length2 = ln * ln + le * le
-    if length2 < 1.0:
-        return False
-    return ((here[0] - prev[0]) * ln + (here[1] - prev[1]) * le) / length2 >= 1.0
 
 
 def _noop(*_args) -> None:
@@ -173,7 +163,7 @@ class MissionRunner:
         return False
 
     def _do(self, seq: int, item: MissionItem) -> int | None:
-        if item.command == _C.MAV_CMD_DO_JUMP:
+        if item.command == CMD_DO_JUMP:
             target = int(item.param1) if math.isfinite(item.param1) else -1
             repeat = int(item.param2) if math.isfinite(item.param2) else 0
             count = self._jumps.get(seq, 0)
@@ -182,7 +172,7 @@ class MissionRunner:
                 if 0 < target < len(self.items):
                     return target
             return None
-        if item.command == _C.MAV_CMD_DO_CHANGE_SPEED:
+        if item.command == CMD_DO_CHANGE_SPEED:
             if math.isfinite(item.param2) and item.param2 > 0:
                 lo, hi = self.params.get("AIRSPEED_MIN"), self.params.get("AIRSPEED_MAX")
                 self.on_speed(min(max(item.param2, lo), hi))
@@ -196,12 +186,15 @@ class MissionRunner:
                 item.lat_deg, item.lon_deg, self.origin.alt_amsl_m, self.origin
             )
             north, east = float(n), float(e)
-        if item.frame in _GLOBAL_FRAMES_AMSL:
-            alt = item.z - self.origin.alt_amsl_m
-        elif item.frame in _GLOBAL_FRAMES_REL and item.z != 0.0:
-            alt = self._home_alt() + item.z
-        else:
-            alt = altitude_m
+        reference = FRAME_ALTITUDE.get(item.frame)
+        if reference is None or (reference is not AltitudeReference.AMSL and item.z == 0.0):
+            return Target(north, east, altitude_m)  # no altitude given: keep the current one
+        alt = altitude_above_origin_m(
+            item.frame,
+            item.z,
+            origin_alt_amsl_m=self.origin.alt_amsl_m,
+            home_above_origin_m=self._home_alt(),
+        )
         return Target(north, east, alt)
 
     def _activate(self, seq: int, item: MissionItem, here_ne, altitude_m: float) -> None:
@@ -217,16 +210,16 @@ class MissionRunner:
         self._loiter_started_s = None
         self._loiter_angle_rad = 0.0
         self._loiter_last_bearing = None
-        if item.command == _C.MAV_CMD_NAV_RETURN_TO_LAUNCH:
+        if item.command == CMD_NAV_RETURN_TO_LAUNCH:
             self.target = self._rtl_target(altitude_m)
-        elif item.command == _C.MAV_CMD_NAV_TAKEOFF:
+        elif item.command == CMD_NAV_TAKEOFF:
             alt = self._home_alt() + item.z if item.z > 0 else altitude_m
             self.target = Target(here_ne[0], here_ne[1], max(alt, altitude_m))
         else:
             t = self._item_target(item, here_ne, altitude_m)
             radius, clockwise = None, None
             if item.command in _LOITERS:
-                p = item.param2 if item.command == _C.MAV_CMD_NAV_LOITER_TO_ALT else item.param3
+                p = item.param2 if item.command == CMD_NAV_LOITER_TO_ALT else item.param3
                 if math.isfinite(p) and p != 0:
                     radius, clockwise = abs(p), p > 0
             self.target = Target(t.north_m, t.east_m, t.altitude_m, radius, clockwise)
@@ -251,26 +244,26 @@ class MissionRunner:
         here = (state.north_m, state.east_m)
         dist = math.hypot(target.north_m - here[0], target.east_m - here[1])
         cmd = item.command
-        if cmd == _C.MAV_CMD_NAV_WAYPOINT:
+        if cmd == CMD_NAV_WAYPOINT:
             radius = item.param2 if math.isfinite(item.param2) and item.param2 > 0 else 0.0
             radius = radius or self.params.get("WP_RADIUS")
-            if dist <= radius or passed_point(here, self.prev_ne, target):
+            if waypoint_reached(here, self.prev_ne, (target.north_m, target.east_m), radius):
                 self.on_text(f"Reached waypoint #{self.nav_seq} dist {int(round(dist))}m")
                 return True
             return False
-        if cmd == _C.MAV_CMD_NAV_TAKEOFF:
+        if cmd == CMD_NAV_TAKEOFF:
             return True
         if cmd in _NEVER_DONE:
             return False
         radius = target.radius_m or loiter_radius_m
         on_circle = dist <= radius * 1.1 + 5.0
-        if cmd == _C.MAV_CMD_NAV_LOITER_TIME:
+        if cmd == CMD_NAV_LOITER_TIME:
             if self._loiter_started_s is None and on_circle:
                 self._loiter_started_s = state.t_s
             hold = item.param1 if math.isfinite(item.param1) else 0.0
             started = self._loiter_started_s
             return started is not None and state.t_s - started >= hold
-        if cmd == _C.MAV_CMD_NAV_LOITER_TURNS:
+        if cmd == CMD_NAV_LOITER_TURNS:
             if on_circle:
                 bearing = math.atan2(here[1] - target.east_m, here[0] - target.north_m)
                 if self._loiter_last_bearing is not None:
@@ -279,6 +272,6 @@ class MissionRunner:
                 self._loiter_last_bearing = bearing
             turns = item.param1 if math.isfinite(item.param1) else 1.0
             return self._loiter_angle_rad >= 2 * math.pi * max(turns, 0.0)
-        if cmd == _C.MAV_CMD_NAV_LOITER_TO_ALT:
+        if cmd == CMD_NAV_LOITER_TO_ALT:
             return on_circle and abs(-state.down_m - target.altitude_m) < 5.0
         return True

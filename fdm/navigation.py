@@ -30,6 +30,12 @@ gentler for the slow J3Cub), z = 0.75, bank limit 45 deg (ROLL_LIMIT_DEG), WP_RA
 (ArduPlane's default), loiter radius 120 m (ArduPlane's WP_LOITER_RAD default is 60 m, tighter
 than the J3Cub at 23 m/s can hold in wind within the bank limit).
 
+:data:`NavDemand` is what the mode logic (:mod:`fdm.autopilot`) asks for at each navigation
+step, one of a few frozen types: :class:`Leg` (track A -> B), :class:`Loiter` (a circle),
+:class:`Course` (a course over ground), :class:`Bank` (a bank held, no guidance) and
+:class:`Manual` (sticks centred); each carries the altitude (above the origin, up, m) and
+airspeed the flight controllers hold. :meth:`Navigator.fly` turns one into a bank demand.
+
 :func:`waypoint_reached` is ArduPlane's switching rule as a pure function: within the
 acceptance radius of B, or past B's finish line (the line through B perpendicular to A -> B).
 """
@@ -41,7 +47,18 @@ from dataclasses import dataclass, fields
 
 from fdm.aircraft import AircraftState
 
-__all__ = ["NavParams", "Navigator", "acceptance_radius_m", "waypoint_reached"]
+__all__ = [
+    "Bank",
+    "Course",
+    "Leg",
+    "Loiter",
+    "Manual",
+    "NavDemand",
+    "NavParams",
+    "Navigator",
+    "acceptance_radius_m",
+    "waypoint_reached",
+]
 
 G = 9.80665
 _SQRT2_PI = math.sqrt(2.0) * math.pi
@@ -80,6 +97,57 @@ class NavParams:
                 "NavParams.wp_radius_m and loiter_radius_m must be > 0, got "
                 f"{self.wp_radius_m}, {self.loiter_radius_m}"
             )
+
+
+@dataclass(frozen=True)
+class Leg:
+    """Fly the track ``prev_ne`` -> ``next_ne`` (north_m, east_m)."""
+
+    altitude_m: float
+    airspeed_m_s: float
+    prev_ne: tuple[float, float]
+    next_ne: tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Loiter:
+    """Circle ``center_ne`` at ``radius_m``, clockwise or not."""
+
+    altitude_m: float
+    airspeed_m_s: float
+    center_ne: tuple[float, float]
+    radius_m: float
+    clockwise: bool
+
+
+@dataclass(frozen=True)
+class Course:
+    """Hold a course over ground (radians from north), banking at most ``max_roll_rad``."""
+
+    altitude_m: float
+    airspeed_m_s: float
+    course_rad: float
+    max_roll_rad: float = math.inf
+
+
+@dataclass(frozen=True)
+class Bank:
+    """Hold the bank ``roll_rad`` (+ right): no lateral guidance."""
+
+    altitude_m: float
+    airspeed_m_s: float
+    roll_rad: float
+
+
+@dataclass(frozen=True)
+class Manual:
+    """Sticks centred (surfaces neutral, trim throttle); the targets are for telemetry only."""
+
+    altitude_m: float
+    airspeed_m_s: float
+
+
+NavDemand = Leg | Loiter | Course | Bank | Manual
 
 
 def _wrap(angle: float) -> float:
@@ -178,6 +246,20 @@ class Navigator:
         return nu
 
     # -- laws --------------------------------------------------------------------------------
+    def fly(self, state: AircraftState, demand: NavDemand) -> float:
+        """The bank demand (radians, + right) for ``demand`` (0 for :class:`Manual`)."""
+        match demand:
+            case Leg():
+                return self.waypoint(state, demand.prev_ne, demand.next_ne)
+            case Loiter():
+                return self.loiter(state, demand.center_ne, demand.radius_m, demand.clockwise)
+            case Course():
+                limit = demand.max_roll_rad if math.isfinite(demand.max_roll_rad) else None
+                return self.course(state, demand.course_rad, limit)
+            case Bank():
+                return demand.roll_rad
+        return 0.0
+
     def waypoint(
         self,
         state: AircraftState,

@@ -39,8 +39,9 @@ from dataclasses import replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from fdm.autopilot import AUTO, MANUAL, Autopilot, NavDemand
+from fdm.autopilot import AUTO, MANUAL, Autopilot
 from fdm.commands import CommandHandler
+from fdm.navigation import Manual, NavDemand
 from fdm.params import ParamStore
 from fdm.telemetry import StreamScheduler, TelemetryEncoder
 from fdm.traffic import TrafficEmitter
@@ -364,18 +365,6 @@ class Sitl:
 
     # ------------------------------------------------------------------ stepping
 
-    def _roll_demand(self, demand: NavDemand) -> float:
-        nav, state = self.navigator, self.state
-        kind = demand.kind
-        if kind == "waypoint":
-            return nav.waypoint(state, demand.prev_ne, demand.next_ne)
-        if kind == "loiter":
-            return nav.loiter(state, demand.center_ne, demand.radius_m, demand.clockwise)
-        if kind == "course":
-            limit = demand.max_roll_rad if math.isfinite(demand.max_roll_rad) else None
-            return nav.course(state, demand.course_rad, limit)
-        return demand.roll_rad
-
     def _control_step(self) -> None:
         self._control_steps += 1
         if self.endpoints is not None and self._control_steps % POLL_DIVIDER == 1:
@@ -384,11 +373,11 @@ class Sitl:
         if self._control_steps % NAV_DIVIDER == 1 or self._demand is None:
             demand = ap.update(self.state)
             self._demand = demand
-            if demand.kind == "manual" or ap.mode == MANUAL:
+            if isinstance(demand, Manual) or ap.mode == MANUAL:
                 ap.nav_roll_rad = 0.0
                 self._target = None
             else:
-                roll = self._roll_demand(demand)
+                roll = self.navigator.fly(self.state, demand)
                 ap.nav_roll_rad = roll
                 self._target = self._FlightTarget(roll, demand.altitude_m, demand.airspeed_m_s)
         if self._target is None:

@@ -24,9 +24,12 @@ import math
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from mission.conventions import ARDUPLANE_MODE_NUMBERS
+
 __all__ = [
     "MODE_NUMBERS",
     "MODE_NAMES",
+    "FLOWN_MODES",
     "base_mode_flags",
     "StreamScheduler",
     "TelemetryEncoder",
@@ -36,21 +39,17 @@ __all__ = [
     "FLIGHT_SW_VERSION",
 ]
 
-#: ArduPlane custom_mode numbers for the modes this emulator flies.
-MODE_NUMBERS: dict[str, int] = {
-    "MANUAL": 0,
-    "CIRCLE": 1,
-    "FBWA": 5,
-    "AUTO": 10,
-    "RTL": 11,
-    "LOITER": 12,
-    "TAKEOFF": 13,
-    "GUIDED": 15,
-}
+#: The modes this emulator flies (ArduPlane's names).
+FLOWN_MODES = ("MANUAL", "CIRCLE", "FBWA", "AUTO", "RTL", "LOITER", "TAKEOFF", "GUIDED")
+#: ArduPlane custom_mode numbers (``mission.conventions``) of the modes this emulator flies.
+MODE_NUMBERS: dict[str, int] = {name: ARDUPLANE_MODE_NUMBERS[name] for name in FLOWN_MODES}
 MODE_NAMES: dict[int, str] = {number: name for name, number in MODE_NUMBERS.items()}
 
 _F = mavlink
-_GUIDED_LIKE = {1, 10, 11, 12, 13, 15}
+#: Modes in which ArduPlane sets MAV_MODE_FLAG_GUIDED_ENABLED.
+_GUIDED_LIKE = frozenset(
+    MODE_NUMBERS[name] for name in ("CIRCLE", "AUTO", "RTL", "LOITER", "TAKEOFF", "GUIDED")
+)
 
 
 def base_mode_flags(mode: int, armed: bool) -> int:

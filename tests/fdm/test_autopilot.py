@@ -10,7 +10,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from fdm.aircraft import AircraftState
 from fdm.autopilot import AUTO, CIRCLE, GUIDED, LOITER, MANUAL, RTL, Autopilot
-from fdm.navigation import Navigator, NavParams
+from fdm.navigation import Manual, Navigator, NavParams
 from fdm.params import ParamStore
 from mission.frames import GeoOrigin, ned_to_geodetic
 from mission.items import MissionItem
@@ -54,16 +54,7 @@ def fly(ap: Autopilot, plane: PointMass, nav: Navigator, seconds: float, until=N
     for _ in range(int(seconds / DT)):
         st = plane.state()
         d = ap.update(st)
-        if d.kind == "waypoint":
-            roll = nav.waypoint(st, d.prev_ne, d.next_ne)
-        elif d.kind == "loiter":
-            roll = nav.loiter(st, d.center_ne, d.radius_m, d.clockwise)
-        elif d.kind == "course":
-            roll = nav.course(st, d.course_rad)
-        elif d.kind == "roll":
-            roll = d.roll_rad
-        else:
-            roll = 0.0
+        roll = nav.fly(st, d)
         plane.step(roll, d.altitude_m, d.airspeed_m_s)
         events.extend(ap.drain_events())
         if until is not None and until(ap, plane):
@@ -251,7 +242,7 @@ def test_unknown_mode_rejected_and_manual_centres_sticks():
     fly(ap, plane, nav, 1.0)
     assert not ap.set_mode(99)
     assert ap.set_mode(MANUAL)
-    assert ap.update(plane.state()).kind == "manual"
+    assert isinstance(ap.update(plane.state()), Manual)
 
 
 def test_gcs_failsafe_switches_to_rtl_once_after_timeout():
