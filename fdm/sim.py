@@ -45,11 +45,12 @@ from fdm.navigation import Manual, NavDemand
 from fdm.params import ParamStore
 from fdm.telemetry import StreamScheduler, TelemetryEncoder
 from fdm.traffic import TrafficEmitter
-from mission.frames import ned_to_geodetic
-from mission.items import Mission, MissionItem
+from mission.conventions import MISSION_TYPE_MISSION
+from mission.files import home_item, mission_from_scenario
+from mission.items import Mission
 from mission.truth import OWN_KEYS
 
-__all__ = ["Sitl", "scenario_mission", "PHYSICS_RATE_HZ", "CONTROL_DIVIDER"]
+__all__ = ["Sitl", "PHYSICS_RATE_HZ", "CONTROL_DIVIDER"]
 
 PHYSICS_RATE_HZ = 120.0
 CONTROL_DIVIDER = 2  # flight controllers and telemetry every 2nd physics step (60 Hz)
@@ -66,39 +67,6 @@ _MISSION_TYPES = {
     "MISSION_ITEM_INT",
     "MISSION_ITEM",
 }
-
-
-def scenario_mission(scenario) -> tuple[MissionItem, ...]:
-    """The scenario's waypoints as the vehicle's mission: seq 0 home (mission[0] on the
-    ground, frame GLOBAL, AMSL), then NAV_WAYPOINT items at ``altitude_m`` above home
-    (GLOBAL_RELATIVE_ALT_INT, param2 = acceptance radius)."""
-    origin = scenario.origin
-    first = scenario.mission[0]
-    lat, lon, alt = ned_to_geodetic(first.north_m, first.east_m, 0.0, origin)
-    items = [
-        MissionItem(
-            seq=0,
-            frame=mavlink.MAV_FRAME_GLOBAL,
-            command=mavlink.MAV_CMD_NAV_WAYPOINT,
-            x=int(round(float(lat) * 1e7)),
-            y=int(round(float(lon) * 1e7)),
-            z=float(alt),
-        )
-    ]
-    for wp in scenario.mission[1:]:
-        lat, lon, _ = ned_to_geodetic(wp.north_m, wp.east_m, 0.0, origin)
-        items.append(
-            MissionItem(
-                seq=len(items),
-                frame=mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-                command=mavlink.MAV_CMD_NAV_WAYPOINT,
-                param2=float(wp.acceptance_radius_m),
-                x=int(round(float(lat) * 1e7)),
-                y=int(round(float(lon) * 1e7)),
-                z=float(scenario.altitude_m),
-            )
-        )
-    return tuple(items)
 
 
 def _start_heading_rad(scenario) -> float:
@@ -168,14 +136,14 @@ class Sitl:
         self.controller = FlightController(ControlParams())
         self._apply_flight_params()
         self.controller.reset(self.state, self.aircraft.trim_controls)
-        mission = scenario_mission(scenario)
+        mission = mission_from_scenario(scenario)
         self.autopilot = Autopilot(
             origin,
             self.params,
             home_ne=(first.north_m, first.east_m),
             mode=start_mode,
             armed=True,
-            mission=mission,
+            mission=mission.items,
         )
         self.mission_server = MissionServer(
             system_id=self.system_id,
@@ -183,8 +151,8 @@ class Sitl:
             on_change=self._mission_changed,
             on_current=self._mission_set_current,
         )
-        self.mission_server.load(Mission(mission))
-        self.mission_server.set_home(mission[0])
+        self.mission_server.load(mission)
+        self.mission_server.set_home(mission.items[0])
         self.scheduler = StreamScheduler(telemetry_rates_hz)  # links that set no rates
         self._link_streams: dict = {}  # Link -> its own StreamScheduler
         self.telemetry = TelemetryEncoder(wind)
@@ -253,7 +221,7 @@ class Sitl:
     # ------------------------------------------------------------------ mission hooks
 
     def _mission_changed(self, mission_type: int, mission: Mission) -> None:
-        if mission_type == mavlink.MAV_MISSION_TYPE_MISSION:
+        if mission_type == MISSION_TYPE_MISSION:
             self.autopilot.set_mission(mission.items)
 
     def _mission_set_current(self, seq: int) -> None:
@@ -261,16 +229,7 @@ class Sitl:
 
     def _home_changed(self) -> None:
         home = self.autopilot.home
-        self.mission_server.set_home(
-            MissionItem(
-                seq=0,
-                frame=mavlink.MAV_FRAME_GLOBAL,
-                command=mavlink.MAV_CMD_NAV_WAYPOINT,
-                x=int(round(home.lat_deg * 1e7)),
-                y=int(round(home.lon_deg * 1e7)),
-                z=home.alt_amsl_m,
-            )
-        )
+        self.mission_server.set_home(home_item(home.lat_deg, home.lon_deg, home.alt_amsl_m))
         self.autopilot.mission.load(self.mission_server.mission().items)  # new home item
         self._broadcast(
             self.telemetry.build("HOME_POSITION", self.state.t_s, self.state, self.autopilot)

@@ -18,12 +18,18 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from mission.conventions import (
+    CMD_NAV_SPLINE_WAYPOINT,
+    CMD_NAV_WAYPOINT,
+    FRAME_GLOBAL,
+    FRAME_GLOBAL_RELATIVE_ALT_INT,
+    GLOBAL_FRAMES,
+)
 from mission.frames import GeoOrigin, geodetic_to_ned, ned_to_geodetic
 from mission.geofence import deg_to_e7
 from mission.items import Mission, MissionItem
-from mission.plan import GLOBAL_FRAMES, MissionFileError, MissionPlan
+from mission.plan import MissionFileError, MissionPlan
 from mission.plan_file import format_plan, parse_plan
 from mission.waypoints_file import format_waypoints, parse_waypoints
 
@@ -36,10 +42,11 @@ __all__ = [
     "convert",
     "waypoints_ne",
     "mission_from_scenario",
+    "home_item",
 ]
 
 SUFFIXES = {".plan": "plan", ".waypoints": "wpl", ".txt": "wpl"}
-_WAYPOINT_COMMANDS = (mavlink.MAV_CMD_NAV_WAYPOINT, mavlink.MAV_CMD_NAV_SPLINE_WAYPOINT)
+_WAYPOINT_COMMANDS = (CMD_NAV_WAYPOINT, CMD_NAV_SPLINE_WAYPOINT)
 
 
 def _kind(path: Path) -> str:
@@ -126,26 +133,40 @@ def waypoints_ne(plan: MissionPlan, origin: GeoOrigin) -> list[tuple[float, floa
     return [(float(a), float(b)) for a, b in zip(np.atleast_1d(n), np.atleast_1d(e), strict=True)]
 
 
-def mission_from_scenario(scenario, *, acceptance_as_param2: bool = True) -> Mission:
-    """A MAVLink mission for a scenario: seq 0 = home at ``mission[0]`` (MAV_FRAME_GLOBAL,
-    z = origin AMSL altitude), then one NAV_WAYPOINT per ``mission[1:]`` waypoint in
-    MAV_FRAME_GLOBAL_RELATIVE_ALT at ``altitude_m`` (param2 = acceptance radius)."""
+def home_item(lat_deg: float, lon_deg: float, alt_amsl_m: float) -> MissionItem:
+    """Mission item seq 0 as ArduPilot keeps it: home, a NAV_WAYPOINT in MAV_FRAME_GLOBAL
+    (altitude AMSL)."""
+    return MissionItem(
+        seq=0,
+        frame=FRAME_GLOBAL,
+        command=CMD_NAV_WAYPOINT,
+        x=deg_to_e7(lat_deg),
+        y=deg_to_e7(lon_deg),
+        z=float(alt_amsl_m),
+    )
+
+
+def mission_from_scenario(scenario) -> Mission:
+    """A scenario's waypoints as a vehicle's MAVLink mission (what the SITL serves):
+    seq 0 home at ``mission[0]`` on the ground (:func:`home_item`; the AMSL altitude of that
+    point of the origin's local level plane), then one NAV_WAYPOINT per ``mission[1:]``
+    waypoint in MAV_FRAME_GLOBAL_RELATIVE_ALT_INT at ``altitude_m`` above home, param2 = its
+    acceptance radius."""
     origin = scenario.origin
-    items = []
-    for i, w in enumerate(scenario.mission):
-        lat, lon, _ = ned_to_geodetic(w.north_m, w.east_m, 0.0, origin)
-        home = i == 0
+    first = scenario.mission[0]
+    lat, lon, alt = ned_to_geodetic(first.north_m, first.east_m, 0.0, origin)
+    items = [home_item(float(lat), float(lon), float(alt))]
+    for wp in scenario.mission[1:]:
+        lat, lon, _ = ned_to_geodetic(wp.north_m, wp.east_m, 0.0, origin)
         items.append(
             MissionItem(
-                seq=i,
-                frame=mavlink.MAV_FRAME_GLOBAL if home else mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
-                command=mavlink.MAV_CMD_NAV_WAYPOINT,
-                current=0,
-                autocontinue=1,
-                param2=0.0 if home or not acceptance_as_param2 else float(w.acceptance_radius_m),
+                seq=len(items),
+                frame=FRAME_GLOBAL_RELATIVE_ALT_INT,
+                command=CMD_NAV_WAYPOINT,
+                param2=float(wp.acceptance_radius_m),
                 x=deg_to_e7(float(lat)),
                 y=deg_to_e7(float(lon)),
-                z=float(origin.alt_amsl_m) if home else float(scenario.altitude_m),
+                z=float(scenario.altitude_m),
             )
         )
     return Mission(tuple(items))

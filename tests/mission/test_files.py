@@ -13,6 +13,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from mission.conventions import FRAME_GLOBAL_RELATIVE_ALT_INT
 from mission.files import (
     MissionFileError,
     MissionPlan,
@@ -430,7 +431,8 @@ def test_plan_needs_a_home_item():
 def test_scenario_mission_round_trip(tmp_path):
     sc = load_builtin("demo")
     mission = mission_from_scenario(sc)
-    assert len(mission) == 4 and mission.items[1].frame == 3 and mission.items[1].z == 120
+    assert len(mission) == 4 and mission.items[1].z == 120
+    assert mission.items[1].frame == FRAME_GLOBAL_RELATIVE_ALT_INT  # above home, as served
     assert mission.items[1].param2 == 50
     route = np.array(waypoints_ne(MissionPlan(mission), sc.origin))
     np.testing.assert_allclose(route, sc.waypoints_ne(), atol=0.02)
