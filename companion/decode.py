@@ -1,12 +1,25 @@
-"""MAVLink -> typed state: the companion's one decode boundary for MAVLink units.
+"""MAVLink -> typed values: the companion's one decode edge (past it, no pymavlink, no MAV_*).
 
-Inputs: pymavlink messages (``pymavlink.dialects.v20.ardupilotmega``) from the autopilot:
-HEARTBEAT, GLOBAL_POSITION_INT, ATTITUDE, VFR_HUD, HOME_POSITION, ADSB_VEHICLE.
-Outputs: frozen dataclasses in SI units and radians — :class:`VehicleState` (ownship, local
-NED about the origin), :class:`VehicleMode` (from HEARTBEAT), :class:`TrafficReport` (one
-ADSB_VEHICLE, geodetic, flags kept so the tracker can honour them), :class:`Home`.
-Rate: once per received message. State: :class:`StateAssembler` keeps the latest ATTITUDE and
-VFR_HUD and the origin, and emits a :class:`VehicleState` for every GLOBAL_POSITION_INT.
+Inputs: pymavlink messages (``pymavlink.dialects.v20.ardupilotmega``) from the autopilot, as
+:class:`companion.link.Link` accepted them. Outputs: frozen values in SI units and radians, one
+type per thing the companion uses —
+
+- :class:`VehicleState` (ownship, local NED about the origin) from GLOBAL_POSITION_INT with the
+  latest ATTITUDE and VFR_HUD (:class:`StateAssembler`);
+- :class:`VehicleMode` (mode number and name, armed) from an autopilot's HEARTBEAT;
+- :class:`Home` from HOME_POSITION;
+- :class:`TrafficReport` (one ADSB_VEHICLE, geodetic, its validity flags as booleans);
+- :class:`CommandAck` (COMMAND_ACK: refused? answering a setpoint?);
+- :class:`ParamValue` (PARAM_VALUE), :class:`StatusText` (STATUSTEXT);
+- :class:`MissionMessage` (MISSION_COUNT / MISSION_ITEM_INT / MISSION_REQUEST(_INT) /
+  MISSION_ACK / MISSION_CURRENT / MISSION_ITEM_REACHED: kind, mission type, seq, count, result);
+- :class:`VehicleTimeReset` when GLOBAL_POSITION_INT's time_boot_ms went backwards by more than
+  1 s (an autopilot reboot), just before that message's state.
+
+:class:`Decoder` is the stateful front: ``decode(msg)`` gives the values one message yields
+(usually one, none for ATTITUDE/VFR_HUD, which only refresh the state) and counts the messages
+it has no value for (``counters``). Values that happen at a moment carry the vehicle time
+(``time_s``: the latest time_boot_ms seen, None before any).
 
 MAVLink units converted here and nowhere else: degE7 -> deg, mm -> m, cdeg -> rad, cm/s -> m/s,
 ms -> s. Frames: the local frame is NED (north_m, east_m, down_m) about the **origin**; the
@@ -21,47 +34,34 @@ on vehicle time (the same flight gives the same decisions at any SITL speedup).
 from __future__ import annotations
 
 import math
+from collections import Counter
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.state import VehicleState
+from mission.conventions import ARDUPLANE_MODE_NUMBERS, arduplane_mode_name
 from mission.frames import GeoOrigin, geodetic_to_ned
 
 __all__ = [
-    "ARDUPLANE_MODES",
-    "MODE_NUMBERS",
+    "CommandAck",
+    "Decoded",
+    "Decoder",
     "Home",
+    "MissionMessage",
+    "ParamValue",
     "StateAssembler",
+    "StatusText",
     "TrafficReport",
     "VehicleMode",
     "VehicleState",
+    "VehicleTimeReset",
     "decode_heartbeat",
     "decode_home",
+    "decode_param_value",
     "decode_traffic",
     "is_autopilot_heartbeat",
-    "mode_name",
 ]
-
-#: ArduPlane custom_mode numbers (ArduPlane/mode.h).
-ARDUPLANE_MODES: dict[int, str] = {
-    0: "MANUAL",
-    1: "CIRCLE",
-    2: "STABILIZE",
-    3: "TRAINING",
-    4: "ACRO",
-    5: "FBWA",
-    6: "FBWB",
-    7: "CRUISE",
-    8: "AUTOTUNE",
-    10: "AUTO",
-    11: "RTL",
-    12: "LOITER",
-    13: "TAKEOFF",
-    14: "AVOID_ADSB",
-    15: "GUIDED",
-}
-MODE_NUMBERS: dict[str, int] = {name: num for num, name in ARDUPLANE_MODES.items()}
 
 _NON_AUTOPILOT_TYPES = frozenset(
     {
@@ -74,11 +74,6 @@ _NON_AUTOPILOT_TYPES = frozenset(
 )
 
 
-def mode_name(custom_mode: int) -> str:
-    """ArduPlane mode name for a custom_mode number (``MODE<n>`` when unknown)."""
-    return ARDUPLANE_MODES.get(int(custom_mode), f"MODE{int(custom_mode)}")
-
-
 @dataclass(frozen=True)
 class VehicleMode:
     """The autopilot's mode and arming state from one HEARTBEAT."""
@@ -87,10 +82,11 @@ class VehicleMode:
     name: str
     armed: bool
     system_status: int
+    time_s: float | None = None
 
     @property
     def is_guided(self) -> bool:
-        return self.custom_mode == MODE_NUMBERS["GUIDED"]
+        return self.custom_mode == ARDUPLANE_MODE_NUMBERS["GUIDED"]
 
 
 @dataclass(frozen=True)
@@ -107,10 +103,13 @@ class Home:
 
 @dataclass(frozen=True)
 class TrafficReport:
-    """One ADSB_VEHICLE in SI units; validity is in ``flags`` (ADSB_FLAGS_*), not checked here.
+    """One ADSB_VEHICLE in SI units; validity is in ``flags`` (ADSB_FLAGS_*, read through the
+    ``*_valid`` properties), not checked here.
 
     ``time_s`` is the vehicle time at which the report was received (the latest time_boot_ms
-    seen). ``heading_rad`` is the course over ground clockwise from north; ``hor_speed_m_s``
+    seen; None before any); ``origin`` the local origin known then (None before one is known),
+    so the report can be placed in the frame that was current when it arrived.
+    ``heading_rad`` is the course over ground clockwise from north; ``hor_speed_m_s``
     the horizontal ground speed; ``ver_speed_up_m_s`` the vertical speed, positive up
     (MAVLink's convention for ADSB_VEHICLE). ``tslc_s`` time since last communication.
     """
@@ -129,6 +128,88 @@ class TrafficReport:
     tslc_s: float
     emitter_type: int
     squawk: int
+    origin: GeoOrigin | None = None
+
+    @property
+    def coords_valid(self) -> bool:
+        return bool(self.flags & mavlink.ADSB_FLAGS_VALID_COORDS)
+
+    @property
+    def altitude_valid(self) -> bool:
+        return bool(self.flags & mavlink.ADSB_FLAGS_VALID_ALTITUDE)
+
+    @property
+    def heading_valid(self) -> bool:
+        return bool(self.flags & mavlink.ADSB_FLAGS_VALID_HEADING)
+
+    @property
+    def velocity_valid(self) -> bool:
+        return bool(self.flags & mavlink.ADSB_FLAGS_VALID_VELOCITY)
+
+    @property
+    def vertical_velocity_valid(self) -> bool:
+        return bool(self.flags & mavlink.ADSB_FLAGS_VERTICAL_VELOCITY_VALID)
+
+
+_SETPOINT_COMMANDS = frozenset(
+    {mavlink.MAV_CMD_DO_REPOSITION, mavlink.MAV_CMD_GUIDED_CHANGE_HEADING}
+)
+
+
+@dataclass(frozen=True)
+class CommandAck:
+    """COMMAND_ACK: the command number and the result number, at vehicle time ``time_s``."""
+
+    command: int
+    result: int
+    time_s: float | None = None
+
+    @property
+    def refused(self) -> bool:
+        """MAV_RESULT_FAILED: what ArduPlane answers a guided command outside GUIDED."""
+        return self.result == mavlink.MAV_RESULT_FAILED
+
+    @property
+    def answers_setpoint(self) -> bool:
+        """The ack is for a guided setpoint (DO_REPOSITION or GUIDED_CHANGE_HEADING)."""
+        return self.command in _SETPOINT_COMMANDS
+
+
+@dataclass(frozen=True)
+class ParamValue:
+    """PARAM_VALUE: parameter ``name`` is ``value``."""
+
+    name: str
+    value: float
+
+
+@dataclass(frozen=True)
+class StatusText:
+    """STATUSTEXT: ``severity`` (0 emergency .. 7 debug) and the text."""
+
+    severity: int
+    text: str
+
+
+@dataclass(frozen=True)
+class MissionMessage:
+    """A mission-protocol message from the vehicle (the transfer itself runs in the edge,
+    :func:`companion.link.download`): its kind (the message name), mission type, and the seq /
+    count / result it carries (None where the message has none)."""
+
+    kind: str
+    mission_type: int | None = None
+    seq: int | None = None
+    count: int | None = None
+    result: int | None = None
+
+
+@dataclass(frozen=True)
+class VehicleTimeReset:
+    """Vehicle time went backwards from ``previous_s`` to ``time_s``: the autopilot rebooted."""
+
+    time_s: float
+    previous_s: float
 
 
 def is_autopilot_heartbeat(msg, target_system: int | None = None) -> bool:
@@ -140,14 +221,15 @@ def is_autopilot_heartbeat(msg, target_system: int | None = None) -> bool:
     return target_system is None or msg.get_srcSystem() == target_system
 
 
-def decode_heartbeat(msg) -> VehicleMode:
+def decode_heartbeat(msg, time_s: float | None = None) -> VehicleMode:
     """HEARTBEAT -> :class:`VehicleMode` (ArduPlane custom modes)."""
     armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
     return VehicleMode(
         custom_mode=int(msg.custom_mode),
-        name=mode_name(msg.custom_mode),
+        name=arduplane_mode_name(msg.custom_mode),
         armed=armed,
         system_status=int(msg.system_status),
+        time_s=time_s,
     )
 
 
@@ -156,18 +238,19 @@ def decode_home(msg) -> Home:
     return Home(msg.latitude * 1e-7, msg.longitude * 1e-7, msg.altitude * 1e-3)
 
 
-def _callsign(raw) -> str:
+def _text(raw) -> str:
+    """A fixed-length MAVLink char field as text (up to the first NUL)."""
     if isinstance(raw, bytes):
         raw = raw.decode("ascii", errors="replace")
-    return str(raw).split("\x00", 1)[0].strip()
+    return str(raw).split("\x00", 1)[0]
 
 
-def decode_traffic(msg, time_s: float) -> TrafficReport:
+def decode_traffic(msg, time_s: float | None, origin: GeoOrigin | None = None) -> TrafficReport:
     """ADSB_VEHICLE -> :class:`TrafficReport` (degE7, mm, cdeg, cm/s -> deg, m, rad, m/s)."""
     return TrafficReport(
-        time_s=float(time_s),
+        time_s=None if time_s is None else float(time_s),
         icao=int(msg.ICAO_address),
-        callsign=_callsign(msg.callsign),
+        callsign=_text(msg.callsign).strip(),
         lat_deg=msg.lat * 1e-7,
         lon_deg=msg.lon * 1e-7,
         altitude_type=int(msg.altitude_type),
@@ -179,6 +262,7 @@ def decode_traffic(msg, time_s: float) -> TrafficReport:
         tslc_s=float(msg.tslc),
         emitter_type=int(msg.emitter_type),
         squawk=int(msg.squawk),
+        origin=origin,
     )
 
 
@@ -206,6 +290,16 @@ class StateAssembler:
     @property
     def origin_source(self) -> str:
         return "scenario" if self._fixed_origin is not None else "home"
+
+    def reoriented(self, origin: GeoOrigin) -> StateAssembler:
+        """A new assembler with the fixed ``origin`` that knows what this one knows (home,
+        vehicle time, the latest attitude and airspeed)."""
+        other = StateAssembler(origin)
+        other.home = self.home
+        other.time_s = self.time_s
+        other._attitude = self._attitude
+        other._airspeed_m_s = self._airspeed_m_s
+        return other
 
     def reset_time(self) -> None:
         """Forget vehicle time (after a vehicle reboot: time_boot_ms went backwards)."""
@@ -253,3 +347,110 @@ class StateAssembler:
                 origin_source=self.origin_source,
             )
         return None
+
+
+def decode_param_value(msg) -> ParamValue:
+    """PARAM_VALUE -> :class:`ParamValue`."""
+    return ParamValue(_text(msg.param_id), float(msg.param_value))
+
+
+def _mission_message(msg) -> MissionMessage:
+    def field(name):
+        value = getattr(msg, name, None)
+        return None if value is None else int(value)
+
+    return MissionMessage(
+        msg.get_type(),
+        field("mission_type"),
+        field("seq"),
+        field("count"),
+        field("type") if msg.get_type() == "MISSION_ACK" else None,
+    )
+
+
+_MISSION_KINDS = frozenset(
+    {
+        "MISSION_COUNT",
+        "MISSION_ITEM_INT",
+        "MISSION_ITEM",
+        "MISSION_REQUEST",
+        "MISSION_REQUEST_INT",
+        "MISSION_ACK",
+        "MISSION_CURRENT",
+        "MISSION_ITEM_REACHED",
+    }
+)
+
+Decoded = (
+    VehicleState
+    | VehicleMode
+    | Home
+    | TrafficReport
+    | CommandAck
+    | ParamValue
+    | StatusText
+    | MissionMessage
+    | VehicleTimeReset
+)
+
+
+class Decoder:
+    """One autopilot's messages -> typed values (see the module docstring).
+
+    ``target_system``: the autopilot's system id (HEARTBEATs from other systems or from
+    non-autopilots yield no :class:`VehicleMode`). ``assembler``: the state assembler (its origin
+    rule: fixed, or from HOME_POSITION). ``counters``: messages that yielded no value, by type.
+    """
+
+    def __init__(self, target_system: int | None, assembler: StateAssembler) -> None:
+        self.target_system = target_system
+        self.assembler = assembler
+        self.counters: Counter[str] = Counter()
+
+    @property
+    def origin(self) -> GeoOrigin | None:
+        return self.assembler.origin
+
+    @property
+    def home(self) -> Home | None:
+        return self.assembler.home
+
+    @property
+    def time_s(self) -> float | None:
+        return self.assembler.time_s
+
+    def reoriented(self, origin: GeoOrigin) -> Decoder:
+        """A decoder for the same vehicle with the fixed ``origin`` (a flight plan that has its
+        own), keeping what this one knows (home, vehicle time, latest attitude and airspeed)."""
+        return Decoder(self.target_system, self.assembler.reoriented(origin))
+
+    def decode(self, msg) -> tuple[Decoded, ...]:
+        """The values ``msg`` yields, in order."""
+        kind = msg.get_type()
+        sa = self.assembler
+        if kind == "HEARTBEAT":
+            if is_autopilot_heartbeat(msg, self.target_system):
+                return (decode_heartbeat(msg, sa.time_s),)
+        elif kind == "GLOBAL_POSITION_INT":
+            previous = sa.time_s
+            out = ()
+            if previous is not None and msg.time_boot_ms * 1e-3 < previous - 1.0:
+                sa.reset_time()
+                out = (VehicleTimeReset(msg.time_boot_ms * 1e-3, previous),)
+            state = sa.update(msg)
+            return out + ((state,) if state is not None else ())
+        elif kind in ("ATTITUDE", "VFR_HUD", "HOME_POSITION"):
+            value = sa.update(msg)
+            return (value,) if value is not None else ()
+        elif kind == "ADSB_VEHICLE":
+            return (decode_traffic(msg, sa.time_s, sa.origin),)
+        elif kind == "COMMAND_ACK":
+            return (CommandAck(int(msg.command), int(msg.result), sa.time_s),)
+        elif kind == "PARAM_VALUE":
+            return (decode_param_value(msg),)
+        elif kind == "STATUSTEXT":
+            return (StatusText(int(msg.severity), _text(msg.text)),)
+        elif kind in _MISSION_KINDS:
+            return (_mission_message(msg),)
+        self.counters[kind] += 1
+        return ()

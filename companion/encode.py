@@ -21,6 +21,10 @@ What ArduPlane does with them (checked against ArduPlane/GCS_Mavlink.cpp):
   ArduPlane custom mode number.
 - ``COMMAND_LONG MAV_CMD_SET_MESSAGE_INTERVAL`` (param1 message id, param2 interval µs) and
   ``MAV_CMD_REQUEST_MESSAGE`` (param1 message id).
+- ``PARAM_REQUEST_READ`` by name (param_index -1).
+
+:func:`command` is the way out for the companion's command values (:mod:`companion.commands`):
+the stages past the edge return values, the runner encodes them here and the link sends them.
 """
 
 from __future__ import annotations
@@ -29,9 +33,13 @@ import math
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from companion.commands import Command, CourseCommand, ModeRequest, ParamRequest, Reposition
+
 __all__ = [
     "change_heading",
+    "command",
     "heartbeat",
+    "param_request_read",
     "reposition",
     "request_message",
     "set_message_interval",
@@ -179,3 +187,40 @@ def request_message(
     return _command_long(
         target_system, target_component, mavlink.MAV_CMD_REQUEST_MESSAGE, int(message_id)
     )
+
+
+def param_request_read(
+    target_system: int, target_component: int, name: str
+) -> mavlink.MAVLink_param_request_read_message:
+    """PARAM_REQUEST_READ of the parameter ``name`` (by name: param_index -1)."""
+    return mavlink.MAVLink_param_request_read_message(
+        target_system, target_component, name.encode(), -1
+    )
+
+
+def command(value: Command, target_system: int, target_component: int):
+    """The MAVLink message for one of the companion's command values, addressed to the
+    vehicle (``target_system``, ``target_component``). TypeError for anything else."""
+    ts, tc = target_system, target_component
+    if isinstance(value, Reposition):
+        frame = (
+            mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+            if value.above_home
+            else mavlink.MAV_FRAME_GLOBAL_INT
+        )
+        return reposition(
+            ts,
+            tc,
+            value.lat_deg,
+            value.lon_deg,
+            value.alt_m,
+            frame=frame,
+            loiter_ccw=value.loiter_ccw,
+        )
+    if isinstance(value, CourseCommand):
+        return change_heading(ts, tc, value.course_rad, value.lateral_accel_m_s2)
+    if isinstance(value, ModeRequest):
+        return set_mode(ts, tc, value.custom_mode)
+    if isinstance(value, ParamRequest):
+        return param_request_read(ts, tc, value.name)
+    raise TypeError(f"not a companion command: {value!r}")

@@ -23,6 +23,13 @@ Behaviour:
   counted (``bad_data``, ``unknown``); messages from other systems are dropped (``foreign``).
 - Every frame sent and every valid frame received goes to the tlog (:mod:`companion.logs`).
 
+Typed values: :meth:`Link.receive` hands the decoded values (:class:`companion.decode.Decoder`)
+of what :meth:`Link.poll` accepted — what the stages past the edge see. The start-up exchanges
+run here too, all in one pump loop (:func:`converse`) that sends what the exchange asks,
+feeds it the messages and passes every decoded value to a sink: :func:`wait_home`,
+:func:`read_params` (PARAM_REQUEST_READ / PARAM_VALUE) and :func:`download` (the mission
+protocol, :class:`mission.transfer.protocol.DownloadClient`).
+
 Time: ``clock`` (monotonic seconds, wall) and ``wall_clock`` (UNIX seconds, for tlog stamps)
 are injected; tests drive both by hand.
 """
@@ -39,10 +46,12 @@ from typing import Protocol
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion import encode
-from companion.decode import is_autopilot_heartbeat
+from companion.commands import ParamRequest
+from companion.decode import Decoded, Decoder, decode_param_value, is_autopilot_heartbeat
 
 __all__ = [
     "DEFAULT_STREAM_RATES_HZ",
+    "Exchange",
     "Link",
     "LinkConfig",
     "LinkError",
@@ -50,7 +59,11 @@ __all__ = [
     "Port",
     "PymavlinkPort",
     "TcpPort",
+    "converse",
+    "download",
     "open_port",
+    "read_params",
+    "wait_home",
 ]
 
 COMPANION_COMPONENT = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER  # 191
@@ -344,6 +357,10 @@ class Link:
         self._housekeeping(self._clock())
         return out
 
+    def receive(self, decoder: Decoder, timeout_s: float = 0.0) -> list[Decoded]:
+        """:meth:`poll`, decoded: the typed values of the accepted messages, in order."""
+        return [value for msg in self.poll(timeout_s) for value in decoder.decode(msg)]
+
     def _observe(self, msg, now: float) -> None:
         kind = msg.get_type()
         if kind == "HEARTBEAT" and is_autopilot_heartbeat(msg, self.target_system):
@@ -379,3 +396,166 @@ class Link:
                 where = getattr(self._port, "url", "the link")
                 raise LinkTimeout(f"no autopilot heartbeat on {where} within {timeout_s:g} s")
             self.poll(poll_s)
+
+
+# -- start-up exchanges: one pump loop ----------------------------------------------------------
+class Exchange(Protocol):
+    """A conversation with the vehicle run by :func:`converse` (the transfer clients of
+    :mod:`mission.transfer.protocol` are ones): messages to send at the start, for each message
+    received and on every tick; ``finished`` once it is over (``raise_for_error`` then)."""
+
+    @property
+    def finished(self) -> bool: ...
+
+    def start(self, now_s: float) -> list: ...
+
+    def handle(self, msg, now_s: float) -> list: ...
+
+    def tick(self, now_s: float) -> list: ...
+
+    def raise_for_error(self) -> None: ...
+
+
+def converse(
+    link: Link,
+    decoder: Decoder,
+    exchange: Exchange,
+    sink: Callable[[Decoded], None],
+    *,
+    poll_s: float,
+    timeout_s: float | None = None,
+    what: str = "the exchange",
+) -> None:
+    """Run ``exchange`` over ``link`` to its end: the one start-up pump loop. Every accepted
+    message goes to the exchange and, decoded, to ``sink`` (so the state keeps flowing while we
+    wait). LinkError if it is not over within ``timeout_s`` (None: the exchange ends itself)."""
+    clock = link.clock
+    start = clock()
+    for msg in exchange.start(clock()):
+        link.send(msg)
+    while not exchange.finished:
+        if timeout_s is not None and clock() - start > timeout_s:
+            raise LinkError(f"{what} took over {timeout_s:g} s")
+        for msg in link.poll(poll_s):
+            for reply in exchange.handle(msg, clock()):
+                link.send(reply)
+            for value in decoder.decode(msg):
+                sink(value)
+        for reply in exchange.tick(clock()):
+            link.send(reply)
+    exchange.raise_for_error()
+
+
+class _HomeWait:
+    """Over once the decoder knows the vehicle's home; sends nothing."""
+
+    def __init__(self, decoder: Decoder) -> None:
+        self._decoder = decoder
+
+    @property
+    def finished(self) -> bool:
+        return self._decoder.home is not None
+
+    def start(self, now_s: float) -> list:
+        return []
+
+    def handle(self, msg, now_s: float) -> list:
+        return []
+
+    def tick(self, now_s: float) -> list:
+        return []
+
+    def raise_for_error(self) -> None:
+        pass
+
+
+def wait_home(link: Link, decoder: Decoder, sink, timeout_s: float) -> None:
+    """Pump until HOME_POSITION has been seen (LinkError on timeout)."""
+    try:
+        converse(link, decoder, _HomeWait(decoder), sink, poll_s=0.05, timeout_s=timeout_s)
+    except LinkError:
+        raise LinkError(f"no HOME_POSITION from the vehicle within {timeout_s:g} s") from None
+
+
+class _ParamRead:
+    """PARAM_REQUEST_READ each missing name every ``ask_s``; over when all answered, after
+    ``timeout_s``, or ``settle_s`` after the last answer (a vehicle answers the ones it has at
+    once and never answers the others)."""
+
+    def __init__(self, link: Link, names, timeout_s: float, settle_s: float, ask_s: float = 0.5):
+        self._link = link
+        self.names = tuple(names)
+        self.got: dict[str, float] = {}
+        self._timeout_s, self._settle_s, self._ask_s = timeout_s, settle_s, ask_s
+        self._start = self._last_ask = self._last_answer = None
+        self.finished = False
+
+    def _ask(self, now_s: float) -> list:
+        self._last_ask = now_s
+        ts, tc = self._link.target_system, self._link.target_component
+        return [
+            encode.command(ParamRequest(name), ts, tc)
+            for name in self.names
+            if name not in self.got
+        ]
+
+    def _over(self, now_s: float) -> bool:
+        if now_s - self._start >= self._timeout_s or len(self.got) >= len(self.names):
+            return True
+        return self._last_answer is not None and now_s - self._last_answer > self._settle_s
+
+    def start(self, now_s: float) -> list:
+        self._start = now_s
+        self.finished = self._over(now_s)
+        return [] if self.finished else self._ask(now_s)
+
+    def handle(self, msg, now_s: float) -> list:
+        if msg.get_type() == "PARAM_VALUE":
+            value = decode_param_value(msg)
+            if value.name in self.names:
+                self.got[value.name] = value.value
+                self._last_answer = now_s
+        return []
+
+    def tick(self, now_s: float) -> list:
+        self.finished = self._over(now_s)
+        if self.finished or now_s - self._last_ask < self._ask_s:
+            return []
+        return self._ask(now_s)
+
+    def raise_for_error(self) -> None:
+        pass
+
+
+def read_params(
+    link: Link,
+    decoder: Decoder,
+    names: tuple[str, ...],
+    sink,
+    timeout_s: float = 1.5,
+    settle_s: float = 0.4,
+) -> dict[str, float]:
+    """The values of the parameters ``names`` the vehicle answered (PARAM_REQUEST_READ each;
+    see :class:`_ParamRead` for when it stops). Missing ones are absent (the caller keeps
+    defaults)."""
+    reader = _ParamRead(link, names, timeout_s, settle_s)
+    converse(link, decoder, reader, sink, poll_s=0.05)
+    return reader.got
+
+
+def download(link: Link, decoder: Decoder, mission_type: int, sink, timeout_s: float = 30.0):
+    """Download the vehicle's items of ``mission_type`` (a :class:`mission.items.Mission`) with
+    the mission package's DownloadClient over our link (in the tlog, with our identity); raises
+    the transfer's typed errors (MissionTimeout, MissionRejected) or LinkError on timeout."""
+    from mission.transfer.protocol import DownloadClient
+
+    client = DownloadClient(
+        mission_type,
+        link.target_system,
+        link.target_component,
+        own_system=link.sysid,
+        own_component=COMPANION_COMPONENT,
+    )
+    what = f"mission download (type {mission_type})"
+    converse(link, decoder, client, sink, poll_s=0.02, timeout_s=timeout_s, what=what)
+    return client.mission

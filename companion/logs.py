@@ -25,17 +25,33 @@ __all__ = ["PlannerLog", "TlogWriter", "read_planner_log", "read_tlog", "status_
 _STAMP = struct.Struct(">Q")
 
 
-class TlogWriter:
-    """Append-only .tlog writer: ``write(frame_bytes, wall_time_s)``."""
+class _LogFile:
+    """A log written to a path (created with its parent directories, owned: closed here) or to
+    a file object the caller owns (flushed, not closed)."""
 
-    def __init__(self, path_or_file: str | Path | IO[bytes]) -> None:
+    def __init__(self, path_or_file: str | Path | IO, mode: str) -> None:
         if isinstance(path_or_file, str | Path):
             Path(path_or_file).parent.mkdir(parents=True, exist_ok=True)
-            self._file = open(path_or_file, "wb")  # noqa: SIM115 - closed in close()
+            encoding = None if "b" in mode else "utf-8"
+            self._file = open(path_or_file, mode, encoding=encoding)  # noqa: SIM115 - close()
             self._owned = True
         else:
             self._file = path_or_file
             self._owned = False
+
+    def close(self) -> None:
+        if self._file.closed:
+            return
+        self._file.flush()
+        if self._owned:
+            self._file.close()
+
+
+class TlogWriter(_LogFile):
+    """Append-only .tlog writer: ``write(frame_bytes, wall_time_s)``."""
+
+    def __init__(self, path_or_file: str | Path | IO[bytes]) -> None:
+        super().__init__(path_or_file, "wb")
         self.frames = 0
 
     def write(self, frame: bytes, wall_time_s: float) -> None:
@@ -47,13 +63,6 @@ class TlogWriter:
     def flush(self) -> None:
         if not self._file.closed:
             self._file.flush()
-
-    def close(self) -> None:
-        if self._file.closed:
-            return
-        self._file.flush()
-        if self._owned:
-            self._file.close()
 
 
 def read_tlog(path: str | Path):
@@ -89,17 +98,11 @@ def _clean(value):
     return value
 
 
-class PlannerLog:
+class PlannerLog(_LogFile):
     """JSON Lines planner log, one line per replan, flushed per line."""
 
     def __init__(self, path_or_file: str | Path | IO[str]) -> None:
-        if isinstance(path_or_file, str | Path):
-            Path(path_or_file).parent.mkdir(parents=True, exist_ok=True)
-            self._file = open(path_or_file, "w", encoding="utf-8")  # noqa: SIM115
-            self._owned = True
-        else:
-            self._file = path_or_file
-            self._owned = False
+        super().__init__(path_or_file, "w")
         self.lines = 0
 
     def write(self, record: dict) -> None:
@@ -108,13 +111,6 @@ class PlannerLog:
         self._file.write(json.dumps(_clean(record), separators=(",", ":")) + "\n")
         self._file.flush()
         self.lines += 1
-
-    def close(self) -> None:
-        if self._file.closed:
-            return
-        self._file.flush()
-        if self._owned:
-            self._file.close()
 
 
 def read_planner_log(path: str | Path) -> list[dict]:

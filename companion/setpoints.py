@@ -2,13 +2,14 @@
 
 Inputs: the current path as a :class:`companion.guidance.vector_field.PathTable` (NED
 north/east, m), the ownship :class:`companion.decode.VehicleState`, the target altitude (m
-above the origin), vehicle time ``now_s``. Outputs: a pymavlink command message (via
-:mod:`companion.encode`) when one is due, else None. Rate: ``rate_hz`` of vehicle time
-(default 5 Hz). State: the next due time, the last carrot, counters.
+above the origin), vehicle time ``now_s``. Outputs: a command value when one is due — a
+:class:`companion.commands.Reposition` or :class:`companion.commands.CourseCommand`, which the
+runner encodes (:func:`companion.encode.command`) and sends — else None. Rate: ``rate_hz`` of
+vehicle time (default 5 Hz). State: the next due time, the last carrot, counters.
 
 Schemes:
 
-- ``reposition`` (default): COMMAND_INT DO_REPOSITION to a *carrot* ``carrot_distance_m``
+- ``reposition`` (default): a reposition (DO_REPOSITION) to a *carrot* ``carrot_distance_m``
   ahead of the aircraft on the bearing ψ_r + λ, where ψ_r is the vector field's course at the
   aircraft (converging onto the planned path and then along it) and λ a lead angle for the
   turn the field asks for. Why this shape, measured against the L1 controller ArduPlane flies
@@ -33,9 +34,10 @@ Schemes:
   WP_LOITER_RAD: a bounded excursion (at most ``carrot_distance_m``, ~17 s at 23 m/s) along the
   last commanded course, which pointed along the last safe (feasible, checked) path — never
   an unbounded straight line.
-- ``course``: GUIDED_CHANGE_HEADING (course over ground) with the field's course at the
-  aircraft, and a lateral-acceleration limit v² κmax. A heading command has no timeout in
-  ArduPlane: if Swerve dies the aircraft flies that course forever — hence not the default.
+- ``course``: a course command (GUIDED_CHANGE_HEADING, course over ground) with the field's
+  course at the aircraft, and a lateral-acceleration limit v² κmax. A heading command has no
+  timeout in ArduPlane: if Swerve dies the aircraft flies that course forever — hence not the
+  default.
 """
 
 from __future__ import annotations
@@ -44,11 +46,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from companion import encode
-from companion.decode import VehicleState
+from companion.commands import CourseCommand, Reposition
 from companion.guidance.vector_field import GuidanceParams, PathTable, vector_field
+from companion.state import VehicleState
 from mission.frames import ned_to_geodetic
 
 __all__ = ["SCHEMES", "SetpointConfig", "SetpointStream", "field_course", "lead_angle_rad"]
@@ -134,17 +135,9 @@ def field_course(
 class SetpointStream:
     """Emits the configured scheme's command at ``rate_hz`` of vehicle time."""
 
-    def __init__(
-        self,
-        config: SetpointConfig,
-        guidance: GuidanceParams,
-        target_system: int,
-        target_component: int,
-    ) -> None:
+    def __init__(self, config: SetpointConfig, guidance: GuidanceParams) -> None:
         self.config = config
         self.guidance = guidance
-        self.target_system = target_system
-        self.target_component = target_component
         self.period_s = 1.0 / config.rate_hz
         self.next_due_s = -math.inf
         self.last_sent_s: float | None = None
@@ -167,7 +160,7 @@ class SetpointStream:
         altitude_m: float,
         home_alt_amsl_m: float | None,
         now_s: float,
-    ):
+    ) -> Reposition | CourseCommand | None:
         """The command to send now (and advance the schedule), or None if not due."""
         if not self.due(now_s):
             return None
@@ -184,7 +177,7 @@ class SetpointStream:
         psi, psi_dot = field_course(table, pos, course_now, self.guidance, cfg.feedforward_dt_s)
         if cfg.scheme == "course":
             accel = self.guidance.airspeed_m_s**2 * self.guidance.kappa_max_per_m
-            msg = encode.change_heading(self.target_system, self.target_component, psi, accel)
+            command = CourseCommand(psi, accel)
             self.last_course_rad = psi
         else:
             # L1's gain and the ground-track curvature both go with the ground speed
@@ -205,13 +198,10 @@ class SetpointStream:
             # when home is known, else AMSL
             alt_amsl = state.origin.alt_amsl_m + altitude_m
             if home_alt_amsl_m is None:
-                alt, frame = alt_amsl, mavlink.MAV_FRAME_GLOBAL_INT
+                command = Reposition(float(lat), float(lon), alt_amsl, above_home=False)
             else:
-                alt, frame = alt_amsl - home_alt_amsl_m, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
-            msg = encode.reposition(
-                self.target_system, self.target_component, float(lat), float(lon), alt, frame=frame
-            )
+                command = Reposition(float(lat), float(lon), alt_amsl - home_alt_amsl_m)
             self.last_carrot_ne = carrot
         self.last_sent_s = now_s
         self.sent += 1
-        return msg
+        return command

@@ -26,15 +26,15 @@ import enum
 import math
 from dataclasses import dataclass
 
-from companion.decode import MODE_NUMBERS
+from mission.conventions import ARDUPLANE_MODE_NUMBERS
 
 __all__ = ["Decision", "Phase", "Takeover", "TakeoverConfig", "ON_COMPLETE_MODES"]
 
-GUIDED = MODE_NUMBERS["GUIDED"]
+GUIDED = ARDUPLANE_MODE_NUMBERS["GUIDED"]
 ON_COMPLETE_MODES: dict[str, int] = {
-    "loiter": MODE_NUMBERS["LOITER"],
-    "rtl": MODE_NUMBERS["RTL"],
-    "auto": MODE_NUMBERS["AUTO"],
+    "loiter": ARDUPLANE_MODE_NUMBERS["LOITER"],
+    "rtl": ARDUPLANE_MODE_NUMBERS["RTL"],
+    "auto": ARDUPLANE_MODE_NUMBERS["AUTO"],
 }
 
 

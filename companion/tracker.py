@@ -1,6 +1,6 @@
 """Traffic tracker: ADSB_VEHICLE reports -> validated constant-velocity tracks.
 
-Inputs: :class:`companion.decode.TrafficReport` (SI, geodetic, flags as received), the local
+Inputs: :class:`companion.decode.TrafficReport` (SI, geodetic, validity flags decoded), the local
 origin (:class:`mission.frames.GeoOrigin`), vehicle time ``now_s`` and the ownship position.
 Outputs: :class:`Track` tuples predicted to ``now_s`` (NED about the origin), filtered to the
 view range R_view and the vertical band. Rate: :meth:`Tracker.update` once per report,
@@ -37,19 +37,12 @@ from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
-from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.decode import TrafficReport
 from companion.state import Track
 from mission.frames import GeoOrigin, geodetic_to_ned
 
 __all__ = ["Track", "Tracker", "TrackerConfig"]
-
-FLAG_COORDS = mavlink.ADSB_FLAGS_VALID_COORDS
-FLAG_ALTITUDE = mavlink.ADSB_FLAGS_VALID_ALTITUDE
-FLAG_HEADING = mavlink.ADSB_FLAGS_VALID_HEADING
-FLAG_VELOCITY = mavlink.ADSB_FLAGS_VALID_VELOCITY
-FLAG_VERTICAL_VELOCITY = mavlink.ADSB_FLAGS_VERTICAL_VELOCITY_VALID
 
 
 @dataclass(frozen=True)
@@ -108,7 +101,7 @@ class Tracker:
             return self._reject("icao_zero")
         if cfg.own_icao is not None and report.icao == cfg.own_icao:
             return self._reject("own_icao")
-        if not report.flags & FLAG_COORDS:
+        if not report.coords_valid:
             return self._reject("no_coords")
         numbers = (
             report.time_s,
@@ -130,7 +123,7 @@ class Tracker:
         if previous is not None and report.time_s < previous.t_s:
             return self._reject("out_of_order")
 
-        altitude_valid = bool(report.flags & FLAG_ALTITUDE)
+        altitude_valid = report.altitude_valid
         alt_amsl = report.alt_m if altitude_valid else origin.alt_amsl_m
         n, e, d = geodetic_to_ned(report.lat_deg, report.lon_deg, alt_amsl, origin)
         if not altitude_valid:
@@ -138,7 +131,7 @@ class Tracker:
             d = own_down_m if own_down_m is not None and math.isfinite(own_down_m) else 0.0
         position = np.array([float(n), float(e), float(d)])
 
-        velocity_valid = bool(report.flags & FLAG_HEADING) and bool(report.flags & FLAG_VELOCITY)
+        velocity_valid = report.heading_valid and report.velocity_valid
         if velocity_valid:
             v, psi = report.hor_speed_m_s, report.heading_rad
             vn, ve = v * math.cos(psi), v * math.sin(psi)
@@ -151,7 +144,7 @@ class Tracker:
                     vn, ve = (position[:2] - previous.position_ned_m[:2]) / dt
                 else:
                     vn, ve = previous.velocity_ned_m_s[:2]
-        vertical_valid = bool(report.flags & (FLAG_VELOCITY | FLAG_VERTICAL_VELOCITY))
+        vertical_valid = report.velocity_valid or report.vertical_velocity_valid
         vd = -report.ver_speed_up_m_s if vertical_valid and altitude_valid else 0.0
 
         self._tracks[report.icao] = Track(

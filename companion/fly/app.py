@@ -1,4 +1,5 @@
-"""``swerve fly`` wiring: open the link, learn the mission, build the planner, run the loops.
+"""``swerve fly`` wiring: open the link, start up (:mod:`companion.fly.startup`), build the
+replanner and the runner once from the start-up's value, run the loops.
 
 Inputs: the parsed command line (:mod:`companion.fly.cli`). Outputs: the exit code, the tlog,
 the planner log (JSON Lines) and the status line on stderr. State: the open link, logs and
@@ -14,30 +15,17 @@ import signal
 import sys
 import threading
 import time
-from dataclasses import dataclass, replace
+from dataclasses import fields
 from pathlib import Path
 
-__all__ = ["AircraftSettings", "fly", "resolve_settings"]
+from companion.fly.replanner import AircraftSettings
 
-
-@dataclass(frozen=True)
-class AircraftSettings:
-    airspeed_m_s: float
-    min_turn_radius_m: float
-    safe_radius_m: float
-    view_range_m: float
-    vertical_band_m: float
+__all__ = ["fly", "resolve_settings"]
 
 
 def resolve_settings(args, scenario) -> AircraftSettings:
     """CLI options override the scenario's values, which override the defaults."""
-    base = {
-        "airspeed_m_s": 23.0,
-        "min_turn_radius_m": 100.0,
-        "safe_radius_m": 50.0,
-        "view_range_m": 1500.0,
-        "vertical_band_m": 30.0,
-    }
+    base = {f.name: f.default for f in fields(AircraftSettings)}
     if scenario is not None:
         base.update(
             airspeed_m_s=scenario.aircraft.airspeed_m_s,
@@ -66,8 +54,9 @@ def _err(text: str) -> None:
 
 
 def fly(args) -> int:  # noqa: C901 - linear start-up sequence
+    from companion.fly.replanner import PlannerOptions, build_plan_source
     from companion.fly.runner import FlyConfig, Runner
-    from companion.fly.source import load_flight_plan, wait_home
+    from companion.fly.startup import start_up
     from companion.guidance.vector_field import GuidanceParams
     from companion.link import Link, LinkConfig, LinkError, LinkTimeout, open_port
     from companion.logs import PlannerLog, TlogWriter
@@ -121,7 +110,7 @@ def fly(args) -> int:  # noqa: C901 - linear start-up sequence
     from companion.process import configure_planner_process
 
     configure_planner_process(responsive_io=True)
-    planner_options = dict(
+    options = PlannerOptions(
         use_vo=not args.no_vo,
         seed=args.seed,
         deadline_s=args.planner_deadline if args.planner_deadline > 0 else None,
@@ -132,8 +121,7 @@ def fly(args) -> int:  # noqa: C901 - linear start-up sequence
         if scenario is None:
             _err("--preplan needs --scenario (the start and mission to plan from)")
             return 2
-        from companion.fly.plan import plan_from_scenario
-        from companion.fly.planning import build_plan_source
+        from companion.fly.flight_plan import plan_from_scenario
 
         w0, w1 = scenario.mission[0], scenario.mission[1]
         course0 = (
@@ -141,7 +129,7 @@ def fly(args) -> int:  # noqa: C901 - linear start-up sequence
             if w0.yaw_deg is not None
             else math.atan2(w1.east_m - w0.east_m, w1.north_m - w0.north_m)
         )
-        prebuilt = build_plan_source(plan_from_scenario(scenario), settings, **planner_options)
+        prebuilt = build_plan_source(plan_from_scenario(scenario), settings, options)
         prebuilt.prebuild(w0.north_m, w0.east_m, course0)
         _err(f"initial path ready (planned from the scenario start) {since()}")
 
@@ -169,16 +157,16 @@ def fly(args) -> int:  # noqa: C901 - linear start-up sequence
         except LinkError as exc:
             _err(str(exc))
             return 1
-        origin = scenario.origin if scenario is not None else None
-        runner = Runner(link, config, origin=origin, planner_log=planner_log)
         _err(f"connected to system {link.target_system} on {args.connect} {since()}")
         try:
-            if origin is None or args.mission == "vehicle":
-                wait_home(link, runner, timeout_s=max(10.0, args.heartbeat_timeout))
-            home = runner.assembler.home
-            origin = runner.assembler.origin
-            home_alt = home.alt_amsl_m if home is not None else origin.alt_amsl_m
-            plan = load_flight_plan(args.mission, link, runner, origin, home_alt)
+            setup = start_up(
+                link,
+                config,
+                mission=args.mission,
+                scenario=scenario,
+                home_timeout_s=max(10.0, args.heartbeat_timeout),
+                say=lambda text: _err(f"{text} {since()}"),
+            )
         except (LinkError, OSError) as exc:
             _err(f"cannot get the mission: {exc}")
             return 1
@@ -188,45 +176,14 @@ def fly(args) -> int:  # noqa: C901 - linear start-up sequence
         except Exception as exc:  # MissionTimeout / MissionRejected from the transfer
             _err(f"mission download failed: {exc}")
             return 1
-        from companion.fly.source import read_params
-
-        params = read_params(
-            link, ("NAVL1_PERIOD", "NAVL1_DAMPING", "WP_LOITER_RAD"), runner.handle
-        )
-        tuning = {
-            "l1_period_s": params.get("NAVL1_PERIOD"),
-            "l1_damping": params.get("NAVL1_DAMPING"),
-            "loiter_radius_m": abs(params["WP_LOITER_RAD"]) if "WP_LOITER_RAD" in params else None,
-        }
-        tuning = {k: v for k, v in tuning.items() if v is not None and v > 0}
-        if tuning:
-            runner.config = replace(
-                runner.config, setpoints=replace(runner.config.setpoints, **tuning)
-            )
-        _err(f"autopilot tuning: {params or 'not readable, ArduPlane defaults assumed'} {since()}")
-        if scenario is not None:
-            from companion.fly.plan import with_yaws_from
-
-            plan = with_yaws_from(plan, scenario)
-            if plan.source == "vehicle" and scenario.no_fly_zones:
-                # the scenario's zones are known no-fly zones too (a vehicle fence may lack them)
-                plan = replace(plan, zones=tuple(plan.zones) + tuple(scenario.no_fly_zones))
-        if plan.origin != runner.assembler.origin:
-            _err(f"note: {plan.source} has its own origin; using it for the local frame")
-            home = runner.assembler.home
-            runner.assembler = type(runner.assembler)(plan.origin)
-            runner.assembler.home = home
+        plan = setup.plan
         _err(
             f"mission from {plan.source}: {len(plan.waypoints)} waypoints, "
-            f"{len(plan.zones)} no-fly zones (origin: {runner.assembler.origin_source}) {since()}"
+            f"{len(plan.zones)} no-fly zones (origin: {setup.decoder.assembler.origin_source}) "
+            f"{since()}"
         )
-        try:
-            from companion.fly.planning import build_plan_source
-        except ImportError as exc:
-            _err(f"the replanner is not available in this build: {exc}")
-            return 1
-        planner = prebuilt or build_plan_source(plan, settings, **planner_options)
-        runner.start(plan, planner)
+        planner = prebuilt or build_plan_source(plan, settings, options)
+        runner = Runner(setup, planner, planner_log=planner_log)
         started = time.monotonic()
         runner.run(stop)
         summary = {

@@ -8,8 +8,9 @@ Mission items used: NAV_WAYPOINT (16) and the loiter items (NAV_LOITER_UNLIM 17,
 _TIME 19) as waypoints at their positions; other items are skipped and counted. NAV_WAYPOINT
 param2 is the acceptance radius (0 -> the default); its param4 (yaw) is ignored, as ArduPlane
 ignores it, so yaws are free — only a scenario's waypoints carry yaws (:func:`with_yaws_from`).
-Altitude frames: GLOBAL / GLOBAL_INT are AMSL; GLOBAL_RELATIVE_ALT(_INT) and
-the terrain frames (taken as relative) are above home. Geofence items of type exclusion —
+Altitude frames: the global frames, with :func:`mission.conventions.altitude_amsl_m`'s rule
+(GLOBAL / GLOBAL_INT AMSL; GLOBAL_RELATIVE_ALT(_INT) and the terrain frames, taken as relative,
+above home). Geofence items of type exclusion —
 NAV_FENCE_POLYGON_VERTEX_EXCLUSION (5002, param1 vertex count) and NAV_FENCE_CIRCLE_EXCLUSION
 (5004, param1 radius) — become no-fly zones; inclusion fences are not no-fly zones (skipped).
 """
@@ -19,9 +20,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from pymavlink.dialects.v20 import ardupilotmega as mavlink
-
 from companion.state import Waypoint
+from mission.conventions import (
+    CMD_NAV_FENCE_CIRCLE_EXCLUSION,
+    CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+    CMD_NAV_WAYPOINT,
+    DEFAULT_ACCEPTANCE_RADIUS_M,
+    GLOBAL_FRAMES,
+    WAYPOINT_COMMANDS,
+    altitude_amsl_m,
+)
 from mission.frames import GeoOrigin, geodetic_to_ned
 from mission.items import Mission
 from mission.zones import CircleZone, PolygonZone
@@ -33,24 +41,13 @@ __all__ = [
     "with_yaws_from",
 ]
 
-DEFAULT_ACCEPTANCE_RADIUS_M = 50.0
-_WAYPOINT_COMMANDS = {
-    mavlink.MAV_CMD_NAV_WAYPOINT,
-    mavlink.MAV_CMD_NAV_LOITER_UNLIM,
-    mavlink.MAV_CMD_NAV_LOITER_TURNS,
-    mavlink.MAV_CMD_NAV_LOITER_TIME,
-}
-_AMSL_FRAMES = {mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_FRAME_GLOBAL_INT}
-_REL_FRAMES = {
-    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
-    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-    mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
-    mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
-}
-
 
 @dataclass(frozen=True)
 class FlightPlan:
+    """What the companion flies: the waypoints and no-fly zones in the local NED frame about
+    ``origin``, where they came from (``source``, for people) and how many mission items were
+    not flyable waypoints (``skipped_items``)."""
+
     waypoints: tuple[Waypoint, ...]
     zones: tuple[CircleZone | PolygonZone, ...]
     origin: GeoOrigin
@@ -60,14 +57,6 @@ class FlightPlan:
     def __post_init__(self) -> None:
         if len(self.waypoints) < 1:
             raise ValueError(f"flight plan from {self.source} has no waypoints")
-
-
-def _alt_above_origin(item, origin: GeoOrigin, home_alt_amsl_m: float) -> float:
-    if item.frame in _AMSL_FRAMES:
-        return float(item.z) - origin.alt_amsl_m
-    if item.frame in _REL_FRAMES:
-        return float(item.z) + home_alt_amsl_m - origin.alt_amsl_m
-    raise ValueError(f"mission item {item.seq}: unsupported frame {item.frame}")
 
 
 def plan_from_mission(
@@ -81,35 +70,34 @@ def plan_from_mission(
     waypoints = []
     skipped = 0
     for item in mission.items[1:]:  # seq 0 is home
-        if item.command not in _WAYPOINT_COMMANDS or item.frame not in _AMSL_FRAMES | _REL_FRAMES:
+        if item.command not in WAYPOINT_COMMANDS or item.frame not in GLOBAL_FRAMES:
             skipped += 1
             continue
         n, e, _ = geodetic_to_ned(item.lat_deg, item.lon_deg, origin.alt_amsl_m, origin)
         yaw = None  # ArduPlane ignores NAV_WAYPOINT's yaw (param4): free
         radius = DEFAULT_ACCEPTANCE_RADIUS_M
-        if item.command == mavlink.MAV_CMD_NAV_WAYPOINT:
+        if item.command == CMD_NAV_WAYPOINT:
             if math.isfinite(item.param2) and item.param2 > 0:
                 radius = float(item.param2)
-        waypoints.append(
-            Waypoint(
-                float(n), float(e), yaw, radius, _alt_above_origin(item, origin, home_alt_amsl_m)
-            )
-        )
+        alt_m = altitude_amsl_m(item.frame, item.z, home_alt_amsl_m) - origin.alt_amsl_m
+        waypoints.append(Waypoint(float(n), float(e), yaw, radius, alt_m))
     zones = _fence_zones(fence, origin) if fence is not None else ()
     return FlightPlan(tuple(waypoints), zones, origin, source, skipped)
 
 
 def _fence_zones(fence: Mission, origin: GeoOrigin) -> tuple:
+    """The exclusion zones of ``fence`` in item order (mission.geofence.mission_to_fence groups
+    polygons before circles, which would reorder the planner's zones)."""
     zones = []
     items = fence.items
     i = 0
     while i < len(items):
         item = items[i]
         n, e, _ = geodetic_to_ned(item.lat_deg, item.lon_deg, origin.alt_amsl_m, origin)
-        if item.command == mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION:
+        if item.command == CMD_NAV_FENCE_CIRCLE_EXCLUSION:
             zones.append(CircleZone(float(n), float(e), float(item.param1)))
             i += 1
-        elif item.command == mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION:
+        elif item.command == CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION:
             count = int(item.param1)
             if count < 3 or i + count > len(items):
                 raise ValueError(f"fence item {item.seq}: polygon with bad vertex count {count}")

@@ -1,5 +1,9 @@
 """The runner's view of the replanner: the :class:`PlanSource` protocol and :class:`PlanOutcome`.
 
+(Three names, three things: :mod:`companion.fly.flight_plan` is *what* is flown — waypoints and
+zones; this module is the *replanner as the runner sees it*; :mod:`companion.planning.planner`
+is the optimiser behind it.)
+
 Inputs: the ownship (:class:`companion.decode.VehicleState`), the tracks
 (:class:`companion.tracker.Track` tuple, predicted to ``now_s``) and vehicle time ``now_s``.
 Output: a :class:`PlanOutcome` — the path to follow as a
@@ -10,7 +14,8 @@ called from the planner worker thread, so implementations must not touch the lin
 
 :class:`PlannerAdapter` wraps ``companion.planning.planner.Planner`` (``step(state, tracks,
 now) -> PlanResult``) into a PlanSource; :func:`build_plan_source` constructs it for a
-:class:`companion.fly.plan.FlightPlan`.
+:class:`companion.fly.flight_plan.FlightPlan` and :class:`AircraftSettings`, with the
+:class:`PlannerOptions` the command line chose.
 """
 
 from __future__ import annotations
@@ -22,7 +27,41 @@ import numpy as np
 
 from companion.guidance.vector_field import PathTable
 
-__all__ = ["PlanOutcome", "PlanSource", "PlannerAdapter", "build_plan_source"]
+__all__ = [
+    "AircraftSettings",
+    "PlanOutcome",
+    "PlanSource",
+    "PlannerAdapter",
+    "PlannerOptions",
+    "build_plan_source",
+]
+
+
+@dataclass(frozen=True)
+class AircraftSettings:
+    """What the planner assumes of the aircraft and its sensing: planning airspeed (m/s),
+    minimum turn radius, R_safe, R_view and the traffic vertical band (m)."""
+
+    airspeed_m_s: float = 23.0
+    min_turn_radius_m: float = 100.0
+    safe_radius_m: float = 50.0
+    view_range_m: float = 1500.0
+    vertical_band_m: float = 30.0
+
+
+@dataclass(frozen=True)
+class PlannerOptions:
+    """How the replanner runs: the Velocity-Obstacle constraint on/off, the seed, the
+    optimiser's hard wall-clock stop per replan (``deadline_s``, None: none; the default 50 ms
+    is half the 0.1 s replan period — the evaluation budget normally ends a replan first, which
+    keeps decisions independent of the machine's speed and of a SITL speedup; the deadline
+    only guards against a stall) and the budget of the offline initial paths through no-fly
+    zones (``offline_evals``, None: the planner's default)."""
+
+    use_vo: bool = True
+    seed: int = 0
+    deadline_s: float | None = 0.05
+    offline_evals: int | None = None
 
 
 @dataclass(frozen=True)
@@ -54,20 +93,13 @@ class PlannerAdapter:
     def __init__(
         self,
         plan,
-        settings,
-        *,
-        use_vo: bool = True,
-        seed: int = 0,
-        deadline_s: float | None = 0.05,
-        offline_evals: int | None = None,
+        settings: AircraftSettings,
+        options: PlannerOptions = PlannerOptions(),
         config=None,
     ):
         self.plan = plan
-        self.deadline_s = deadline_s
-        self.offline_evals = offline_evals
         self.settings = settings
-        self.use_vo = use_vo
-        self.seed = seed
+        self.options = options
         self._config = config
         self.planner = None
         self._table = None
@@ -85,20 +117,18 @@ class PlannerAdapter:
         from companion.planning.planner import Planner, PlannerConfig
         from companion.planning.problem import PlanningLimits
 
-        s = self.settings
+        s, o = self.settings, self.options
         limits = PlanningLimits(
             airspeed_m_s=s.airspeed_m_s,
             min_turn_radius_m=s.min_turn_radius_m,
             safe_radius_m=s.safe_radius_m,
             view_range_m=s.view_range_m,
-            use_vo=self.use_vo,
+            use_vo=o.use_vo,
         )
-        extra = {} if self.offline_evals is None else {"offline_evals": self.offline_evals}
-        config = self._config or PlannerConfig(limits=limits, deadline_s=self.deadline_s, **extra)
+        extra = {} if o.offline_evals is None else {"offline_evals": o.offline_evals}
+        config = self._config or PlannerConfig(limits=limits, deadline_s=o.deadline_s, **extra)
         start = Waypoint(float(north_m), float(east_m), float(course_rad), 0.0)
-        self.planner = Planner(
-            [start, *self.plan.waypoints], self.plan.zones, config, seed=self.seed
-        )
+        self.planner = Planner([start, *self.plan.waypoints], self.plan.zones, config, seed=o.seed)
 
     def reset(self) -> None:
         """Forget the planner (vehicle reboot): the next replan builds a new one from the
@@ -141,27 +171,7 @@ class PlannerAdapter:
 
 
 def build_plan_source(
-    plan,
-    settings,
-    *,
-    use_vo: bool = True,
-    seed: int = 0,
-    deadline_s: float | None = 0.05,
-    offline_evals: int | None = None,
+    plan, settings: AircraftSettings, options: PlannerOptions = PlannerOptions()
 ) -> PlanSource:
-    """The production PlanSource for a flight plan and aircraft settings.
-
-    ``deadline_s`` is the optimiser's hard wall-clock stop per replan (default 50 ms, half the
-    0.1 s replan period). The planner's evaluation budget normally ends a replan first, which
-    keeps its decisions independent of the machine's speed (and of a SITL speedup); the
-    deadline only guards against a stall. ``offline_evals``: the budget of the offline initial
-    paths through no-fly zones (None: the planner's default).
-    """
-    return PlannerAdapter(
-        plan,
-        settings,
-        use_vo=use_vo,
-        seed=seed,
-        deadline_s=deadline_s,
-        offline_evals=offline_evals,
-    )
+    """The production PlanSource for a flight plan, aircraft settings and planner options."""
+    return PlannerAdapter(plan, settings, options)

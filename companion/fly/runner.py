@@ -1,10 +1,26 @@
 """The companion's rate loops, on vehicle time: state -> tracks -> replans -> setpoints -> status.
 
-Inputs: messages from :class:`companion.link.Link` (HEARTBEAT, GLOBAL_POSITION_INT, ATTITUDE,
-VFR_HUD, HOME_POSITION, ADSB_VEHICLE, COMMAND_ACK), a :class:`companion.fly.plan.FlightPlan`
-and a :class:`companion.fly.planning.PlanSource`. Outputs: setpoints, DO_SET_MODE requests (via
-the link), planner log lines, the status line. State: the current path, the takeover phase,
-the schedules, the tracker, counters.
+Inputs: a :class:`companion.fly.startup.FlySetup` (the link, the decoder, the flight plan, the
+config, what the vehicle said during start-up) and a
+:class:`companion.fly.replanner.PlanSource`; then the typed values the link decodes
+(:class:`companion.decode.VehicleState`, ``VehicleMode``, ``TrafficReport``, ``CommandAck``,
+``VehicleTimeReset``, ...). Outputs: command values (:mod:`companion.commands`: setpoints and
+mode requests) sent through :func:`companion.encode.command` and the link, planner log lines,
+the status line. State: the current path, the takeover phase, the schedules, the tracker,
+counters. No pymavlink here: the runner sees values only.
+
+The path of one GLOBAL_POSITION_INT to the DO_REPOSITION it causes (9 hops):
+
+1. ``Port.read`` -> bytes (:mod:`companion.link`);
+2. ``Link.poll``: parse, accept (identity, sysid), tlog, link health;
+3. ``Decoder.decode`` -> ``VehicleState`` (:mod:`companion.decode`, ``StateAssembler``);
+4. ``Runner.handle`` -> ``Runner.tick`` (this module);
+5. ``Takeover.step`` -> may we command? (:mod:`companion.takeover`);
+6. ``SetpointStream.make`` -> ``Reposition`` value (:mod:`companion.setpoints`, with
+   ``field_course`` over the current ``PathTable``);
+7. ``encode.command`` -> COMMAND_INT DO_REPOSITION (:mod:`companion.encode`);
+8. ``Link.send``: pack, tlog;
+9. ``Port.write``.
 
 Time: every loop runs on *vehicle time* (time_boot_ms of GLOBAL_POSITION_INT), ticked once per
 GLOBAL_POSITION_INT (>= 10 Hz):
@@ -35,32 +51,27 @@ import sys
 import threading
 from collections import Counter
 from dataclasses import dataclass, field
-from typing import IO
+from typing import IO, TYPE_CHECKING
 
 import numpy as np
-from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion import encode
-from companion.decode import (
-    StateAssembler,
-    VehicleState,
-    decode_heartbeat,
-    decode_traffic,
-    is_autopilot_heartbeat,
-    mode_name,
-)
-from companion.fly.plan import FlightPlan
-from companion.fly.planning import PlanOutcome, PlanSource
+from companion.commands import Command, ModeRequest
+from companion.decode import CommandAck, TrafficReport, VehicleMode, VehicleTimeReset
+from companion.fly.replanner import PlanOutcome, PlanSource
 from companion.fly.worker import PlannerWorker
 from companion.guidance.vector_field import GuidanceParams
 from companion.logs import PlannerLog, status_line
 from companion.setpoints import SetpointConfig, SetpointStream
+from companion.state import VehicleState
 from companion.takeover import Phase, Takeover, TakeoverConfig
 from companion.tracker import Tracker, TrackerConfig
+from mission.conventions import arduplane_mode_name
+
+if TYPE_CHECKING:
+    from companion.fly.startup import FlySetup
 
 __all__ = ["FlyConfig", "Runner"]
-
-_SETPOINT_COMMANDS = {mavlink.MAV_CMD_DO_REPOSITION, mavlink.MAV_CMD_GUIDED_CHANGE_HEADING}
 
 
 @dataclass(frozen=True)
@@ -79,6 +90,10 @@ class FlyConfig:
             raise ValueError(f"replan_period_s must be > 0, got {self.replan_period_s}")
 
 
+def _or_zero(time_s: float | None) -> float:
+    return time_s if time_s is not None else 0.0
+
+
 def _decimated(points_m: np.ndarray, spacing_m: float) -> list[list[float]]:
     """Path points (M, 2) thinned to about ``spacing_m`` apart (ends kept), rounded to 0.1 m."""
     keep = [0]
@@ -91,56 +106,50 @@ def _decimated(points_m: np.ndarray, spacing_m: float) -> list[list[float]]:
 
 
 class Runner:
-    """The companion's loops (see the module docstring)."""
+    """The companion's loops (see the module docstring), built once from a start-up.
+
+    The start-up's ``backlog`` (what the vehicle said while the runner did not exist yet) is
+    taken in first, as the values arrived, without running the loops: the mode history, the
+    traffic, the acks and the latest state are as if the runner had seen them live.
+    """
 
     def __init__(
         self,
-        link,
-        config: FlyConfig,
+        setup: FlySetup,
+        planner: PlanSource,
         *,
-        origin=None,
         planner_log: PlannerLog | None = None,
         status_out: IO[str] | None = sys.stderr,
         worker: PlannerWorker | None = None,
     ) -> None:
-        self.link = link
+        config = setup.config
+        self.link = setup.link
+        self.decoder = setup.decoder
         self.config = config
-        self.assembler = StateAssembler(origin)
+        self.plan = setup.plan
+        self.planner = planner
         self.tracker = Tracker(config.tracker)
         self.takeover = Takeover(config.takeover)
         self.planner_log = planner_log
         self.status_out = status_out
-        self.worker = worker
-        self.plan: FlightPlan | None = None
-        self.planner: PlanSource | None = None
+        self.worker = worker if worker is not None else PlannerWorker()
+        self.setpoints = SetpointStream(config.setpoints, config.guidance)
         self.counters: Counter[str] = Counter()
         self.mode_name = "?"
         self.state: VehicleState | None = None
         self.table = None
         self.outcome: PlanOutcome | None = None
         self.last_replan_ms: float | None = None
-        self.setpoints: SetpointStream | None = None
         self.setpoint_times_s: list[float] = []
         self._pending = None  # a finished job waiting for its vehicle time
         self._job_time_s: float | None = None
         self._overdue_logged = False
         self._next_plan_s = -math.inf
         self._next_status_s = -math.inf
-        self._last_time_s: float | None = None
-
-    # -- set-up -------------------------------------------------------------------------------
-    def start(self, plan: FlightPlan, planner: PlanSource) -> None:
-        """Begin flying ``plan`` with ``planner`` (after the mission is known)."""
-        self.plan = plan
-        self.planner = planner
-        if self.worker is None:
-            self.worker = PlannerWorker()
-        self.setpoints = SetpointStream(
-            self.config.setpoints,
-            self.config.guidance,
-            self.link.target_system,
-            self.link.target_component,
-        )
+        for value in setup.backlog:
+            self._take(value, live=False)
+        if setup.fence_error is not None:
+            self.counters["fence_download_failed"] += 1
 
     def close(self) -> None:
         if self.worker is not None:
@@ -152,55 +161,46 @@ class Runner:
 
     @property
     def now_s(self) -> float | None:
-        return self.assembler.time_s
+        return self.decoder.time_s
 
-    # -- messages -----------------------------------------------------------------------------
-    def handle(self, msg) -> None:
-        """Take one message from the autopilot; runs the loops on GLOBAL_POSITION_INT."""
-        kind = msg.get_type()
-        if kind == "HEARTBEAT":
-            if is_autopilot_heartbeat(msg, self.link.target_system):
-                mode = decode_heartbeat(msg)
-                self.mode_name = mode.name
-                self.takeover.observe_mode(mode.custom_mode, self._time_or_zero())
-            return
-        if kind == "ADSB_VEHICLE":
-            origin = self.assembler.origin
-            if origin is None or self.assembler.time_s is None:
+    # -- values from the vehicle ------------------------------------------------------------
+    def handle(self, value) -> None:
+        """Take one decoded value; a new state runs the loops."""
+        if self._take(value, live=True):
+            self.tick(value.time_s)
+
+    def _take(self, value, live: bool) -> bool:
+        """Observe ``value``; True when it is a new state (the loops are due)."""
+        if isinstance(value, VehicleMode):
+            self.mode_name = value.name
+            self.takeover.observe_mode(value.custom_mode, _or_zero(value.time_s))
+        elif isinstance(value, TrafficReport):
+            if value.origin is None or value.time_s is None:
                 self.counters["adsb_before_origin"] += 1
-                return
-            own_down = self.state.down_m if self.state is not None else None
-            self.tracker.update(decode_traffic(msg, self.assembler.time_s), origin, own_down)
-            return
-        if kind == "COMMAND_ACK":
-            self.counters[f"ack.{msg.command}.{msg.result}"] += 1
-            if msg.command in _SETPOINT_COMMANDS and msg.result == mavlink.MAV_RESULT_FAILED:
-                self.takeover.observe_refusal(self._time_or_zero())
-            return
-        if kind == "GLOBAL_POSITION_INT":
-            previous = self.assembler.time_s
-            if previous is not None and msg.time_boot_ms * 1e-3 < previous - 1.0:
-                self._vehicle_reset()
-        out = self.assembler.update(msg)
-        if isinstance(out, VehicleState):
-            self.state = out
-            if self.plan is not None:
-                self.tick(out.time_s)
+            else:
+                own_down = self.state.down_m if self.state is not None else None
+                self.tracker.update(value, value.origin, own_down)
+        elif isinstance(value, CommandAck):
+            self.counters[f"ack.{value.command}.{value.result}"] += 1
+            if value.answers_setpoint and value.refused:
+                self.takeover.observe_refusal(_or_zero(value.time_s))
+        elif isinstance(value, VehicleTimeReset):
+            self._vehicle_reset(live)
+        elif isinstance(value, VehicleState):
+            self.state = value
+            return True
+        return False
 
-    def _time_or_zero(self) -> float:
-        return self.assembler.time_s if self.assembler.time_s is not None else 0.0
-
-    def _vehicle_reset(self) -> None:
+    def _vehicle_reset(self, live: bool) -> None:
         self.counters["vehicle_time_reset"] += 1
-        self.assembler.reset_time()
         self._next_plan_s = self._next_status_s = -math.inf
         self._pending = None
         self._job_time_s = None
-        if self.setpoints is not None:
-            self.setpoints.reset()
-        # the aircraft may be anywhere now: plan afresh from where it is (no path until then)
+        self.setpoints.reset()
+        # the aircraft may be anywhere now: plan afresh from where it is (no path until then);
+        # during start-up there was no planner running yet
         reset = getattr(self.planner, "reset", None)
-        if callable(reset):
+        if live and callable(reset):
             reset()
             self.table = None
             self.outcome = None
@@ -296,27 +296,28 @@ class Runner:
         leg = self.outcome.leg if self.outcome is not None and self.outcome.leg is not None else 0
         return wps[min(max(leg, 0), len(wps) - 1)].alt_m
 
+    def _send(self, command: Command) -> None:
+        link = self.link
+        link.send(encode.command(command, link.target_system, link.target_component))
+
     def _command(self, now_s: float) -> None:
         decision = self.takeover.step(now_s, ready=self.table is not None)
-        link = self.link
         if decision.request_mode is not None:
-            link.send(
-                encode.set_mode(link.target_system, link.target_component, decision.request_mode)
-            )
-            self.counters[f"set_mode.{mode_name(decision.request_mode)}"] += 1
+            self._send(ModeRequest(decision.request_mode))
+            self.counters[f"set_mode.{arduplane_mode_name(decision.request_mode)}"] += 1
         if not decision.command or self.table is None:
             self.setpoints.reset()
             return
-        home = self.assembler.home
-        msg = self.setpoints.make(
+        home = self.decoder.home
+        setpoint = self.setpoints.make(
             self.table,
             self.state,
             self._altitude_m(),
             home.alt_amsl_m if home is not None else None,
             now_s,
         )
-        if msg is not None:
-            link.send(msg)
+        if setpoint is not None:
+            self._send(setpoint)
             self.setpoint_times_s.append(now_s)
             self.counters["setpoints"] += 1
 
@@ -351,7 +352,11 @@ class Runner:
     def run(self, stop: threading.Event, poll_s: float = 0.02) -> None:
         """Poll the link and run the loops until ``stop`` is set or the hand-back is done."""
         while not stop.is_set() and not self.done:
-            for msg in self.link.poll(poll_s):
-                self.handle(msg)
+            self.step(poll_s)
             if self.link.tlog is not None:
                 self.link.tlog.flush()
+
+    def step(self, timeout_s: float = 0.0) -> None:
+        """Take what the link has (waiting at most ``timeout_s``), value by value."""
+        for value in self.link.receive(self.decoder, timeout_s):
+            self.handle(value)

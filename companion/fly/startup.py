@@ -1,88 +1,142 @@
-"""Where the flight plan comes from: the vehicle (mission download), a file, or a scenario.
+"""``swerve fly`` start-up as a value: connect, wait for home, learn the mission, read tuning.
 
-Inputs: the open :class:`companion.link.Link`, a message sink (the runner's ``handle``, so the
-state keeps flowing while we wait) and the ``--mission`` / ``--scenario`` choices. Outputs: a
-:class:`companion.fly.plan.FlightPlan`. Rate: once at start-up. State: none kept.
+Inputs: the open :class:`companion.link.Link` (heartbeat seen), the :class:`FlyConfig` from the
+command line, the ``--mission`` choice and the scenario (if any). Output: a frozen
+:class:`FlySetup` — the link, the decoder (origin and home known), the flight plan, the config
+with the autopilot's L1 tuning, the parameters read, and everything the vehicle said meanwhile
+(``backlog``, decoded, in order) for the runner to take in before it flies. Rate: once. State:
+none kept. Every wait runs in the edge's one pump loop (:func:`companion.link.converse`).
 
-- ``vehicle`` (default): MISSION download with the mission package's
-  :class:`mission.transfer.protocol.DownloadClient` driven over our link (so it appears in the
-  tlog and uses our identity), then the FENCE download (exclusion zones -> no-fly zones; a
-  vehicle without fence support simply yields none).
+Where the flight plan comes from (``--mission``):
+
+- ``vehicle`` (default): MISSION download (:func:`companion.link.download`), then the FENCE
+  download (exclusion zones -> no-fly zones; a vehicle without fence support simply yields
+  none: ``fence_error``).
 - ``FILE.plan`` / ``FILE.waypoints``: :func:`mission.files.read_mission_file` (mission + fence).
 - ``FILE.yaml`` / ``.yml`` / ``.json``: a scenario (:func:`mission.scenario.load_scenario`).
+
+With ``--scenario``, the scenario's yaws are put on the plan's waypoints and, for a vehicle
+mission, its no-fly zones join the vehicle's fence. A plan with its own origin (a scenario
+file) becomes the local frame: the decoder is re-oriented to it.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass, replace
 from pathlib import Path
 
-from pymavlink.dialects.v20 import ardupilotmega as mavlink
-
-from companion.fly.plan import FlightPlan, plan_from_mission, plan_from_scenario
-from companion.link import COMPANION_COMPONENT, LinkError
+from companion.decode import Decoded, Decoder, Home, StateAssembler
+from companion.fly.flight_plan import (
+    FlightPlan,
+    plan_from_mission,
+    plan_from_scenario,
+    with_yaws_from,
+)
+from companion.fly.runner import FlyConfig
+from companion.link import Link, download, read_params, wait_home
+from mission.conventions import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION
 from mission.frames import GeoOrigin
 from mission.items import Mission
 
-__all__ = ["download", "load_flight_plan", "wait_home"]
+__all__ = ["TUNING_PARAMS", "FlySetup", "load_flight_plan", "start_up", "with_tuning"]
 
 SCENARIO_SUFFIXES = (".yaml", ".yml", ".json")
+#: The ArduPlane parameters the setpoint stage is tuned with.
+TUNING_PARAMS = ("NAVL1_PERIOD", "NAVL1_DAMPING", "WP_LOITER_RAD")
 
 
-def download(link, mission_type: int, sink: Callable[[object], None], timeout_s: float = 30.0):
-    """Download the vehicle's items of ``mission_type`` over ``link``; raises the transfer's
-    typed errors (MissionTimeout, MissionRejected) or LinkError when the link is down."""
-    from mission.transfer.protocol import DownloadClient
+@dataclass(frozen=True)
+class FlySetup:
+    """What start-up learnt; the :class:`companion.fly.runner.Runner` is built from it."""
 
-    client = DownloadClient(
-        mission_type,
-        link.target_system,
-        link.target_component,
-        own_system=link.sysid,
-        own_component=COMPANION_COMPONENT,
-    )
-    clock = link.clock
-    start = clock()
-    for msg in client.start(clock()):
-        link.send(msg)
-    while not client.finished:
-        if clock() - start > timeout_s:
-            raise LinkError(f"mission download (type {mission_type}) took over {timeout_s:g} s")
-        for msg in link.poll(0.02):
-            replies = client.handle(msg, clock())
-            for reply in replies:
-                link.send(reply)
-            sink(msg)
-        for reply in client.tick(clock()):
-            link.send(reply)
-    client.raise_for_error()
-    return client.mission
+    link: Link
+    decoder: Decoder
+    plan: FlightPlan
+    config: FlyConfig
+    params: dict[str, float]
+    backlog: tuple[Decoded, ...] = ()
+    fence_error: str | None = None
+
+    @property
+    def origin(self) -> GeoOrigin | None:
+        return self.decoder.origin
+
+    @property
+    def home(self) -> Home | None:
+        return self.decoder.home
 
 
-def wait_home(link, runner, timeout_s: float) -> None:
-    """Pump messages into ``runner`` until HOME_POSITION has been seen (LinkError on timeout)."""
-    clock = link.clock
-    start = clock()
-    while runner.assembler.home is None:
-        if clock() - start > timeout_s:
-            raise LinkError(f"no HOME_POSITION from the vehicle within {timeout_s:g} s")
-        for msg in link.poll(0.05):
-            runner.handle(msg)
+def with_tuning(config: FlyConfig, params: dict[str, float]) -> FlyConfig:
+    """``config`` with the setpoint stage's L1 tuning from the parameters the vehicle gave
+    (NAVL1_PERIOD, NAVL1_DAMPING, |WP_LOITER_RAD|; missing or non-positive ones keep the
+    defaults)."""
+    tuning = {
+        "l1_period_s": params.get("NAVL1_PERIOD"),
+        "l1_damping": params.get("NAVL1_DAMPING"),
+        "loiter_radius_m": abs(params["WP_LOITER_RAD"]) if "WP_LOITER_RAD" in params else None,
+    }
+    tuning = {k: v for k, v in tuning.items() if v is not None and v > 0}
+    if not tuning:
+        return config
+    return replace(config, setpoints=replace(config.setpoints, **tuning))
 
 
-def load_flight_plan(
-    mission_arg: str, link, runner, origin: GeoOrigin, home_alt_amsl_m: float
-) -> FlightPlan:
-    """The flight plan per ``--mission`` (``vehicle`` or a file path)."""
-    if mission_arg == "vehicle":
-        mission = download(link, mavlink.MAV_MISSION_TYPE_MISSION, runner.handle)
+def start_up(
+    link: Link,
+    config: FlyConfig,
+    *,
+    mission: str = "vehicle",
+    scenario=None,
+    home_timeout_s: float = 10.0,
+    say: Callable[[str], None] = lambda text: None,
+) -> FlySetup:
+    """Wait for home (unless a scenario gives the origin and the mission is a file), load the
+    flight plan, read the tuning parameters; returns the :class:`FlySetup`. Raises LinkError /
+    OSError (link or file trouble), ValueError (a bad file, an empty mission) and the mission
+    transfer's errors."""
+    origin = scenario.origin if scenario is not None else None
+    decoder = Decoder(link.target_system, StateAssembler(origin))
+    backlog: list[Decoded] = []
+    if origin is None or mission == "vehicle":
+        wait_home(link, decoder, backlog.append, timeout_s=home_timeout_s)
+    home = decoder.home
+    home_alt = home.alt_amsl_m if home is not None else decoder.origin.alt_amsl_m
+    fence_error = None
+    if mission == "vehicle":
+        mission_items = download(link, decoder, MISSION_TYPE_MISSION, backlog.append)
         try:
-            fence = download(link, mavlink.MAV_MISSION_TYPE_FENCE, runner.handle, timeout_s=15.0)
+            fence = download(link, decoder, MISSION_TYPE_FENCE, backlog.append, timeout_s=15.0)
         except Exception as exc:  # no fence support on the vehicle: no zones from it
-            runner.counters["fence_download_failed"] += 1
-            runner.last_fence_error = str(exc)
-            fence = Mission((), mavlink.MAV_MISSION_TYPE_FENCE)
-        return plan_from_mission(mission, origin, home_alt_amsl_m, fence, source="vehicle")
+            fence_error = str(exc)
+            fence = Mission((), MISSION_TYPE_FENCE)
+        plan = plan_from_mission(mission_items, decoder.origin, home_alt, fence, source="vehicle")
+    else:
+        plan = load_flight_plan(mission, decoder.origin, home_alt)
+    params = read_params(link, decoder, TUNING_PARAMS, backlog.append)
+    say(f"autopilot tuning: {params or 'not readable, ArduPlane defaults assumed'}")
+    if scenario is not None:
+        plan = with_yaws_from(plan, scenario)
+        if plan.source == "vehicle" and scenario.no_fly_zones:
+            # the scenario's zones are known no-fly zones too (a vehicle fence may lack them)
+            plan = replace(plan, zones=tuple(plan.zones) + tuple(scenario.no_fly_zones))
+    if plan.origin != decoder.origin:
+        say(f"note: {plan.source} has its own origin; using it for the local frame")
+        decoder = decoder.reoriented(plan.origin)
+    return FlySetup(
+        link,
+        decoder,
+        plan,
+        with_tuning(config, params),
+        params,
+        tuple(backlog),
+        fence_error,
+    )
+
+
+def load_flight_plan(mission_arg: str, origin: GeoOrigin, home_alt_amsl_m: float) -> FlightPlan:
+    """The flight plan from a file (``--mission FILE``): a scenario, or a mission file with its
+    geofence."""
     path = Path(mission_arg)
     if path.suffix.lower() in SCENARIO_SUFFIXES:
         from mission.scenario import load_scenario
@@ -108,43 +162,3 @@ def _fence_mission(mission_plan) -> Mission | None:
     if fence is None or isinstance(fence, Mission):
         return fence
     return fence_to_mission(fence)
-
-
-def read_params(
-    link,
-    names: tuple[str, ...],
-    sink: Callable[[object], None],
-    timeout_s: float = 1.5,
-    settle_s: float = 0.4,
-) -> dict[str, float]:
-    """PARAM_REQUEST_READ each of ``names``; the values that came back. Gives up after
-    ``timeout_s``, or ``settle_s`` after the last answer (a vehicle answers the ones it has at
-    once and never answers the others). Missing ones are absent (the caller keeps defaults)."""
-    clock = link.clock
-    start = clock()
-    got: dict[str, float] = {}
-    last_ask = -1e9
-    last_answer = None
-    while clock() - start < timeout_s and len(got) < len(names):
-        if last_answer is not None and clock() - last_answer > settle_s:
-            break
-        if clock() - last_ask >= 0.5:
-            for name in names:
-                if name not in got:
-                    link.send(
-                        mavlink.MAVLink_param_request_read_message(
-                            link.target_system, link.target_component, name.encode(), -1
-                        )
-                    )
-            last_ask = clock()
-        for msg in link.poll(0.05):
-            if msg.get_type() == "PARAM_VALUE":
-                pid = msg.param_id
-                if isinstance(pid, bytes):
-                    pid = pid.decode("ascii", errors="replace")
-                pid = pid.split("\x00", 1)[0]
-                if pid in names:
-                    got[pid] = float(msg.param_value)
-                    last_answer = clock()
-            sink(msg)
-    return got

@@ -155,3 +155,24 @@ class FakeVehicle:
             for t, m in self.received
             if m.get_type() == kind and (command is None or m.command == command)
         ]
+
+
+def start_up_by_hand(link, clock, vehicle, config, plan, steps: int = 20):
+    """A :class:`companion.fly.startup.FlySetup` after ``steps`` vehicle steps of 25 ms (no
+    downloads: ``plan`` is given): the decoder is made once the link knows the vehicle, and
+    everything it decoded from then on is the backlog."""
+    from companion.decode import Decoder, StateAssembler
+    from companion.fly.startup import FlySetup
+
+    decoder = None
+    backlog = []
+    for _ in range(steps):
+        vehicle.step_ms()
+        clock.advance(0.025)
+        msgs = link.poll()
+        if decoder is None and link.target_system is not None:
+            decoder = Decoder(link.target_system, StateAssembler(None))
+        for msg in msgs if decoder is not None else ():
+            backlog.extend(decoder.decode(msg))
+    assert decoder is not None, "the vehicle was not heard"
+    return FlySetup(link, decoder, plan, config, {}, tuple(backlog))

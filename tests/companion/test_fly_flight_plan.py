@@ -9,9 +9,9 @@ from dataclasses import replace
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from companion.fly.plan import plan_from_mission, plan_from_scenario, with_yaws_from
-from companion.fly.source import download
-from companion.link import Link
+from companion.decode import Decoder, MissionMessage, StateAssembler
+from companion.fly.flight_plan import plan_from_mission, plan_from_scenario, with_yaws_from
+from companion.link import Link, download
 from mission.frames import GeoOrigin, ned_to_geodetic
 from mission.items import Mission, MissionItem
 from mission.scenario import load_builtin
@@ -159,14 +159,16 @@ def test_mission_download_over_our_link_from_a_mission_server():
     link.poll()
     assert link.connected
     seen = []
-    got = download(link, C.MAV_MISSION_TYPE_MISSION, seen.append)
+    decoder = Decoder(link.target_system, StateAssembler(ORIGIN))
+    got = download(link, decoder, C.MAV_MISSION_TYPE_MISSION, seen.append)
+    assert any(isinstance(v, MissionMessage) and v.kind == "MISSION_COUNT" for v in seen)
     assert [replace(i, current=0) for i in got.items] == list(mission().items)  # server marks seq 1
     assert link.counters["tx.MISSION_REQUEST_INT"] == len(mission())
     assert link.counters["tx.MISSION_ACK"] == 1
 
 
 def test_plan_file_mission_and_its_exclusion_fence(tmp_path):
-    from companion.fly.source import load_flight_plan
+    from companion.fly.startup import load_flight_plan
     from mission.files import write_mission_file
     from mission.geofence import FenceCircle, Geofence
     from mission.plan import MissionPlan
@@ -180,7 +182,7 @@ def test_plan_file_mission_and_its_exclusion_fence(tmp_path):
     )
     path = tmp_path / "m.plan"
     write_mission_file(path, MissionPlan(mission=mission(), fence=fence), allow_loss=True)
-    plan = load_flight_plan(str(path), None, None, ORIGIN, 850.0)
+    plan = load_flight_plan(str(path), ORIGIN, 850.0)
     assert len(plan.waypoints) == 3 and plan.source == str(path)
     (zone,) = plan.zones
     assert isinstance(zone, CircleZone) and zone.radius_m == pytest.approx(80.0)

@@ -5,9 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from companion.fly.app import AircraftSettings
-from companion.fly.plan import FlightPlan
-from companion.fly.planning import build_plan_source
+from companion.fly.flight_plan import FlightPlan
+from companion.fly.replanner import AircraftSettings, PlannerOptions, build_plan_source
 from companion.state import Track, VehicleState, Waypoint
 from mission.frames import GeoOrigin
 
@@ -39,7 +38,7 @@ def state(n, e=0.0, t=0.0):
 
 def test_adapter_plans_from_the_aircraft_and_reports_traffic_and_completion():
     plan = FlightPlan((Waypoint(2000.0, 0.0, None, 50.0, 120.0),), (), ORIGIN, "test")
-    source = build_plan_source(plan, SETTINGS, offline_evals=2000, deadline_s=None)
+    source = build_plan_source(plan, SETTINGS, PlannerOptions(offline_evals=2000, deadline_s=None))
     first = source.replan(state(100.0), (), 0.0)
     assert first.table is not None and first.feasible and not first.complete
     assert first.leg == 0 and first.legs == 1
@@ -63,7 +62,7 @@ def test_adapter_plans_from_the_aircraft_and_reports_traffic_and_completion():
 
 def test_reset_rebuilds_the_planner_from_the_new_position():
     plan = FlightPlan((Waypoint(2000.0, 0.0, None, 50.0, 120.0),), (), ORIGIN, "test")
-    source = build_plan_source(plan, SETTINGS, offline_evals=2000, deadline_s=None)
+    source = build_plan_source(plan, SETTINGS, PlannerOptions(offline_evals=2000, deadline_s=None))
     source.replan(state(100.0), (), 0.0)
     source.reset()
     out = source.replan(state(-300.0, 200.0, t=0.0), (), 0.0)

@@ -10,16 +10,16 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from companion.fly.plan import FlightPlan
-from companion.fly.planning import PlanOutcome
+from companion.fly.flight_plan import FlightPlan
+from companion.fly.replanner import PlanOutcome
 from companion.fly.runner import FlyConfig, Runner
 from companion.fly.worker import JobResult
 from companion.guidance.vector_field import PathTable
 from companion.link import Link
-from companion.state import Waypoint
+from companion.state import VehicleState, Waypoint
 from companion.takeover import Phase, TakeoverConfig
 from mission.frames import GeoOrigin
-from tests.companion.fly_support import FakeVehicle, ManualClock, MemoryPort
+from tests.companion.fly_support import FakeVehicle, ManualClock, MemoryPort, start_up_by_hand
 
 REPO = mavlink.MAV_CMD_DO_REPOSITION
 ORIGIN = GeoOrigin(-19.87, -43.96, 850.0)
@@ -76,16 +76,13 @@ def setup(mode=10, takeover=False, on_complete="loiter", planner=None, worker=No
     link = Link(lambda: port, clock=clock, wall_clock=clock)
     vehicle = FakeVehicle(port, mode=mode)
     cfg = FlyConfig(takeover=TakeoverConfig(takeover=takeover, on_complete=on_complete))
-    runner = Runner(link, cfg, status_out=None, worker=worker or InlineWorker())
     plan = FlightPlan((Waypoint(3000.0, 0.0, None, 50.0, 120.0),), (), ORIGIN, "test")
-    # connect, then start
-    for _ in range(20):
-        vehicle.step_ms()
-        clock.advance(0.025)
-        for m in link.poll():
-            runner.handle(m)
+    # connect (the start-up), then build the runner from it
+    setup = start_up_by_hand(link, clock, vehicle, cfg, plan)
     assert link.connected
-    runner.start(plan, planner or StraightPlanner())
+    runner = Runner(
+        setup, planner or StraightPlanner(), status_out=None, worker=worker or InlineWorker()
+    )
     return clock, link, vehicle, runner
 
 
@@ -93,8 +90,7 @@ def fly(clock, link, vehicle, runner, seconds, on_tick=None):
     for _ in range(int(round(seconds / 0.025))):
         vehicle.step_ms()
         clock.advance(0.025)
-        for m in link.poll():
-            runner.handle(m)
+        runner.step()
         if on_tick:
             on_tick(vehicle.t_ms)
 
@@ -247,11 +243,10 @@ def fly_with(worker_factory):
     port = MemoryPort()
     link = Link(lambda: port, clock=clock, wall_clock=clock)
     vehicle = FakeVehicle(port, mode=15)
-    runner = Runner(link, FlyConfig(), status_out=None, worker=None)
-    runner.worker = worker_factory(lambda: runner.now_s or 0.0)
     plan = FlightPlan((Waypoint(3000.0, 0.0, None, 50.0, 120.0),), (), ORIGIN, "test")
-    fly(clock, link, vehicle, runner, 0.5)
-    runner.start(plan, StatePlanner())
+    setup = start_up_by_hand(link, clock, vehicle, FlyConfig(), plan)
+    worker = worker_factory(lambda: setup.decoder.time_s or 0.0)
+    runner = Runner(setup, StatePlanner(), status_out=None, worker=worker)
     fly(clock, link, vehicle, runner, 8.0)
     return carrots(vehicle), runner
 
@@ -290,12 +285,11 @@ def test_planner_log_lines_per_replan_with_the_path_when_it_changes():
     port = MemoryPort()
     link = Link(lambda: port, clock=clock, wall_clock=clock)
     vehicle = FakeVehicle(port, mode=15)
-    runner = Runner(
-        link, FlyConfig(), status_out=None, worker=InlineWorker(), planner_log=PlannerLog(buf)
-    )
     plan = FlightPlan((Waypoint(3000.0, 0.0, None, 50.0, 120.0),), (), ORIGIN, "test")
-    fly(clock, link, vehicle, runner, 0.5)
-    runner.start(plan, StatePlanner())
+    setup = start_up_by_hand(link, clock, vehicle, FlyConfig(), plan)
+    runner = Runner(
+        setup, StatePlanner(), status_out=None, worker=InlineWorker(), planner_log=PlannerLog(buf)
+    )
     fly(clock, link, vehicle, runner, 2.0)
     records = [json.loads(x) for x in buf.getvalue().splitlines()]
     assert len(records) == runner.counters["replans"] >= 15
@@ -307,7 +301,7 @@ def test_planner_log_lines_per_replan_with_the_path_when_it_changes():
 
 
 def test_read_params_gets_what_the_vehicle_has_and_skips_the_rest():
-    from companion.fly.source import read_params
+    from companion.link import read_params
 
     clock, link, vehicle, runner = setup(mode=15)
 
@@ -327,8 +321,11 @@ def test_read_params_gets_what_the_vehicle_has_and_skips_the_rest():
             pass
 
     link._port = Stepping(link._port)
-    got = read_params(link, ("NAVL1_PERIOD", "NAVL1_DAMPING", "WP_LOITER_RAD"), runner.handle)
+    seen = []
+    names = ("NAVL1_PERIOD", "NAVL1_DAMPING", "WP_LOITER_RAD")
+    got = read_params(link, runner.decoder, names, seen.append)
     assert got == {"NAVL1_PERIOD": 20.0, "WP_LOITER_RAD": 80.0}
+    assert any(isinstance(v, VehicleState) for v in seen)  # the state kept flowing meanwhile
 
 
 def test_vehicle_reboot_resets_the_plan_source():

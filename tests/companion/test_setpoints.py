@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from companion import encode
+from companion.commands import CourseCommand, Reposition
 from companion.guidance.vector_field import GuidanceParams, PathTable
 from companion.setpoints import SetpointConfig, SetpointStream, field_course, lead_angle_rad
 from companion.state import VehicleState
@@ -88,7 +90,7 @@ def test_min_carrot_distance_keeps_l1_in_capture():
 
 
 def test_stream_rate_is_steady_on_vehicle_time_and_resyncs_after_gap():
-    sp = SetpointStream(SetpointConfig(rate_hz=5.0), PARAMS, 1, 1)
+    sp = SetpointStream(SetpointConfig(rate_hz=5.0), PARAMS)
     table = straight()
     sent = [
         t
@@ -103,8 +105,11 @@ def test_stream_rate_is_steady_on_vehicle_time_and_resyncs_after_gap():
 
 def test_reposition_carrot_on_the_field_bearing_with_turn_lead():
     cfg = SetpointConfig(carrot_distance_m=400.0, l1_period_s=17.0, loiter_radius_m=60.0)
-    sp = SetpointStream(cfg, PARAMS, 1, 1)
-    msg = sp.make(straight(), state(n=100.0, e=0.0), 120.0, 840.0, 0.0)
+    sp = SetpointStream(cfg, PARAMS)
+    value = sp.make(straight(), state(n=100.0, e=0.0), 120.0, 840.0, 0.0)
+    assert isinstance(value, Reposition) and value.above_home
+    assert value.alt_m == pytest.approx(130.0, abs=1e-9)
+    msg = encode.command(value, 1, 1)
     assert msg.command == mavlink.MAV_CMD_DO_REPOSITION
     assert msg.frame == mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
     n, e, _ = geodetic_to_ned(msg.x * 1e-7, msg.y * 1e-7, 970.0, ORIGIN)
@@ -123,14 +128,18 @@ def test_reposition_carrot_on_the_field_bearing_with_turn_lead():
 
 
 def test_reposition_without_home_is_amsl():
-    sp = SetpointStream(SetpointConfig(), PARAMS, 1, 1)
-    msg = sp.make(straight(), state(n=100.0), 120.0, None, 0.0)
+    sp = SetpointStream(SetpointConfig(), PARAMS)
+    value = sp.make(straight(), state(n=100.0), 120.0, None, 0.0)
+    assert isinstance(value, Reposition) and not value.above_home
+    msg = encode.command(value, 1, 1)
     assert msg.frame == mavlink.MAV_FRAME_GLOBAL_INT and msg.z == pytest.approx(970.0)
 
 
 def test_course_scheme_sends_the_field_course():
-    sp = SetpointStream(SetpointConfig(scheme="course"), PARAMS, 1, 1)
-    msg = sp.make(straight(), state(n=100.0, e=-200.0), 120.0, 850.0, 0.0)
+    sp = SetpointStream(SetpointConfig(scheme="course"), PARAMS)
+    value = sp.make(straight(), state(n=100.0, e=-200.0), 120.0, 850.0, 0.0)
+    assert isinstance(value, CourseCommand)
+    msg = encode.command(value, 1, 1)
     assert msg.command == mavlink.MAV_CMD_GUIDED_CHANGE_HEADING and msg.param1 == 0.0
     assert 0.0 < msg.param2 < 90.0  # converging towards the path (east) while heading north
     assert msg.param3 == pytest.approx(23.0**2 * 0.01)
@@ -138,7 +147,7 @@ def test_course_scheme_sends_the_field_course():
 
 def test_bearing_error_is_bounded_by_the_turn_limit():
     cfg = SetpointConfig(carrot_distance_m=400.0, l1_period_s=20.0)
-    sp = SetpointStream(cfg, PARAMS, 1, 1)
+    sp = SetpointStream(cfg, PARAMS)
     # flying south, the path goes north: the field asks for a U-turn
     st = replace(state(n=100.0), vn_m_s=-23.0)
     sp.make(straight(), st, 120.0, 840.0, 0.0)
@@ -153,7 +162,7 @@ def test_bearing_error_is_bounded_by_the_turn_limit():
 
 def test_bearing_bound_uses_the_ground_speed():
     cfg = SetpointConfig(carrot_distance_m=400.0, l1_period_s=20.0)
-    sp = SetpointStream(cfg, PARAMS, 1, 1)
+    sp = SetpointStream(cfg, PARAMS)
     # a 5 m/s headwind: 18 m/s over the ground, so the same bearing error turns tighter
     st = replace(state(n=100.0), vn_m_s=-18.0)
     sp.make(straight(), st, 120.0, 840.0, 0.0)
