@@ -14,26 +14,14 @@ import math
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from mission.conventions import GLOBAL_FRAMES
 from mission.items import MissionItem
 
 __all__ = [
-    "GLOBAL_FRAMES",
     "item_to_message",
     "item_to_legacy_message",
     "message_to_item",
 ]
-
-#: Frames whose x/y are latitude/longitude (the *_INT variants in degE7 on the wire).
-GLOBAL_FRAMES: frozenset[int] = frozenset(
-    {
-        mavlink.MAV_FRAME_GLOBAL,
-        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
-        mavlink.MAV_FRAME_GLOBAL_INT,
-        mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-        mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT,
-        mavlink.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT,
-    }
-)
 
 
 def item_to_message(

@@ -20,9 +20,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from pymavlink.dialects.v20 import ardupilotmega as mavlink
-
-from mission.items import MAV_MISSION_TYPE_FENCE, MAV_MISSION_TYPE_RALLY, Mission, MissionItem
+from mission import conventions as _c
+from mission.items import Mission, MissionItem
 
 __all__ = [
     "FencePolygon",
@@ -36,12 +35,13 @@ __all__ = [
     "deg_to_e7",
 ]
 
-CMD_RETURN = mavlink.MAV_CMD_NAV_FENCE_RETURN_POINT
-CMD_POLY_INC = mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION
-CMD_POLY_EXC = mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION
-CMD_CIRCLE_INC = mavlink.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION
-CMD_CIRCLE_EXC = mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION
-CMD_RALLY = mavlink.MAV_CMD_NAV_RALLY_POINT
+# short local names of mission.conventions' fence and rally commands
+CMD_RETURN = _c.CMD_NAV_FENCE_RETURN_POINT
+CMD_POLY_INC = _c.CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION
+CMD_POLY_EXC = _c.CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION
+CMD_CIRCLE_INC = _c.CMD_NAV_FENCE_CIRCLE_INCLUSION
+CMD_CIRCLE_EXC = _c.CMD_NAV_FENCE_CIRCLE_EXCLUSION
+CMD_RALLY = _c.CMD_NAV_RALLY_POINT
 
 
 def deg_to_e7(deg: float) -> int:
@@ -122,7 +122,7 @@ def fence_to_mission(fence: Geofence) -> Mission:
                 seq=len(items),
                 current=0,
                 autocontinue=0,
-                mission_type=MAV_MISSION_TYPE_FENCE,
+                mission_type=_c.MISSION_TYPE_FENCE,
                 **kw,
             )
         )
@@ -131,7 +131,7 @@ def fence_to_mission(fence: Geofence) -> Mission:
         cmd = CMD_POLY_INC if poly.inclusion else CMD_POLY_EXC
         for lat, lon in poly.vertices_deg:
             add(
-                frame=mavlink.MAV_FRAME_GLOBAL,
+                frame=_c.FRAME_GLOBAL,
                 command=cmd,
                 param1=float(len(poly.vertices_deg)),
                 x=deg_to_e7(lat),
@@ -139,7 +139,7 @@ def fence_to_mission(fence: Geofence) -> Mission:
             )
     for c in fence.circles:
         add(
-            frame=mavlink.MAV_FRAME_GLOBAL,
+            frame=_c.FRAME_GLOBAL,
             command=CMD_CIRCLE_INC if c.inclusion else CMD_CIRCLE_EXC,
             param1=float(c.radius_m),
             x=deg_to_e7(c.lat_deg),
@@ -148,13 +148,13 @@ def fence_to_mission(fence: Geofence) -> Mission:
     if fence.breach_return is not None:
         lat, lon, alt = fence.breach_return
         add(
-            frame=mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+            frame=_c.FRAME_GLOBAL_RELATIVE_ALT,
             command=CMD_RETURN,
             x=deg_to_e7(lat),
             y=deg_to_e7(lon),
             z=float(alt),
         )
-    return Mission(tuple(items), MAV_MISSION_TYPE_FENCE)
+    return Mission(tuple(items), _c.MISSION_TYPE_FENCE)
 
 
 def mission_to_fence(mission: Mission) -> Geofence:
@@ -194,18 +194,18 @@ def rally_to_mission(points: tuple[RallyPoint, ...] | list[RallyPoint]) -> Missi
         tuple(
             MissionItem(
                 seq=i,
-                frame=mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                frame=_c.FRAME_GLOBAL_RELATIVE_ALT,
                 command=CMD_RALLY,
                 current=0,
                 autocontinue=0,
                 x=deg_to_e7(p.lat_deg),
                 y=deg_to_e7(p.lon_deg),
                 z=float(p.alt_m),
-                mission_type=MAV_MISSION_TYPE_RALLY,
+                mission_type=_c.MISSION_TYPE_RALLY,
             )
             for i, p in enumerate(points)
         ),
-        MAV_MISSION_TYPE_RALLY,
+        _c.MISSION_TYPE_RALLY,
     )
 
 

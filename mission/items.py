@@ -15,13 +15,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from pymavlink.dialects.v20 import ardupilotmega as mavlink
+from mission.conventions import MISSION_TYPE_FENCE, MISSION_TYPE_MISSION, MISSION_TYPE_RALLY
 
-__all__ = ["MissionItem", "Mission", "MAV_MISSION_TYPE_MISSION", "MAV_MISSION_TYPE_FENCE"]
+__all__ = ["MissionItem", "Mission"]
 
-MAV_MISSION_TYPE_MISSION = mavlink.MAV_MISSION_TYPE_MISSION
-MAV_MISSION_TYPE_FENCE = mavlink.MAV_MISSION_TYPE_FENCE
-MAV_MISSION_TYPE_RALLY = mavlink.MAV_MISSION_TYPE_RALLY
+# Old names of mission.conventions' MISSION_TYPE_*, kept while companion code is moved over.
+MAV_MISSION_TYPE_MISSION = MISSION_TYPE_MISSION
+MAV_MISSION_TYPE_FENCE = MISSION_TYPE_FENCE
+MAV_MISSION_TYPE_RALLY = MISSION_TYPE_RALLY
 
 
 @dataclass(frozen=True)
@@ -40,7 +41,7 @@ class MissionItem:
     x: int = 0
     y: int = 0
     z: float = 0.0
-    mission_type: int = MAV_MISSION_TYPE_MISSION
+    mission_type: int = MISSION_TYPE_MISSION
 
     def __post_init__(self) -> None:
         if self.seq < 0 or self.seq > 0xFFFF:
@@ -69,7 +70,7 @@ class Mission:
     """The items of one mission type, seq 0..n-1 in order (seq 0 is home for missions)."""
 
     items: tuple[MissionItem, ...] = field(default_factory=tuple)
-    mission_type: int = MAV_MISSION_TYPE_MISSION
+    mission_type: int = MISSION_TYPE_MISSION
 
     def __post_init__(self) -> None:
         for i, item in enumerate(self.items):

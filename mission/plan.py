@@ -12,11 +12,7 @@ from dataclasses import dataclass, field
 from mission.geofence import Geofence, RallyPoint
 from mission.items import Mission, MissionItem
 
-__all__ = ["MissionPlan", "MissionFileError", "GLOBAL_FRAMES"]
-
-# frames whose x/y are latitude/longitude (degE7 in MISSION_ITEM_INT, degrees in files):
-# GLOBAL, GLOBAL_RELATIVE_ALT, GLOBAL_INT, GLOBAL_RELATIVE_ALT_INT, GLOBAL_TERRAIN_ALT(_INT)
-GLOBAL_FRAMES = frozenset({0, 3, 5, 6, 10, 11})
+__all__ = ["MissionPlan", "MissionFileError"]
 
 
 class MissionFileError(ValueError):

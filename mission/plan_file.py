@@ -33,9 +33,10 @@ import json
 import math
 from typing import Any
 
+from mission.conventions import GLOBAL_FRAMES
 from mission.geofence import FenceCircle, FencePolygon, Geofence, RallyPoint
 from mission.items import Mission, MissionItem
-from mission.plan import GLOBAL_FRAMES, MissionFileError, MissionPlan
+from mission.plan import MissionFileError, MissionPlan
 
 __all__ = ["parse_plan", "format_plan"]
 

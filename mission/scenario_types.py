@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mission.conventions import DEFAULT_ACCEPTANCE_RADIUS_M
 from mission.frames import GeoOrigin
 from mission.zones import CircleZone, PolygonZone
 
@@ -29,7 +30,6 @@ __all__ = [
 ]
 
 SCENARIO_VERSION = 1
-DEFAULT_ACCEPTANCE_RADIUS_M = 50.0
 MAX_INTRUDER_SPEED_M_S = 400.0
 
 

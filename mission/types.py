@@ -13,22 +13,26 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from pymavlink.dialects.v20 import ardupilotmega as mavlink
-
+from mission.conventions import (
+    CMD_NAV_WAYPOINT,
+    DEFAULT_ACCEPTANCE_RADIUS_M,
+    FRAME_ALTITUDE,
+    FRAME_GLOBAL,
+    FRAME_GLOBAL_RELATIVE_ALT,
+    AltitudeReference,
+)
 from mission.frames import GeoOrigin, geodetic_to_ned, ned_to_geodetic
 from mission.geofence import deg_to_e7
 from mission.items import Mission, MissionItem
 
 __all__ = ["GlobalWaypoint", "LocalWaypoint", "mission_waypoints", "DEFAULT_ACCEPTANCE_RADIUS_M"]
 
-DEFAULT_ACCEPTANCE_RADIUS_M = 50.0
-_RELATIVE = mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT
-_AMSL = mavlink.MAV_FRAME_GLOBAL
+#: The frames a waypoint can be read from -> whether its altitude is above home (terrain
+#: frames are not waypoints here).
 _FRAMES = {
-    _AMSL: False,
-    _RELATIVE: True,
-    mavlink.MAV_FRAME_GLOBAL_INT: False,
-    mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT: True,
+    frame: reference is AltitudeReference.HOME
+    for frame, reference in FRAME_ALTITUDE.items()
+    if reference is not AltitudeReference.TERRAIN
 }
 
 
@@ -63,8 +67,8 @@ class GlobalWaypoint:
         """The NAV_WAYPOINT mission item (see module docstring)."""
         return MissionItem(
             seq=seq,
-            frame=_RELATIVE if self.relative_alt else _AMSL,
-            command=mavlink.MAV_CMD_NAV_WAYPOINT,
+            frame=FRAME_GLOBAL_RELATIVE_ALT if self.relative_alt else FRAME_GLOBAL,
+            command=CMD_NAV_WAYPOINT,
             param2=float(self.acceptance_radius_m),
             param4=math.nan if self.yaw_deg is None else float(self.yaw_deg),
             x=deg_to_e7(self.lat_deg),
@@ -75,7 +79,7 @@ class GlobalWaypoint:
     @classmethod
     def from_item(cls, item: MissionItem) -> GlobalWaypoint:
         """From a NAV_WAYPOINT item in a global frame (param2 <= 0 -> default radius)."""
-        if item.command != mavlink.MAV_CMD_NAV_WAYPOINT or item.frame not in _FRAMES:
+        if item.command != CMD_NAV_WAYPOINT or item.frame not in _FRAMES:
             raise ValueError(
                 f"mission item {item.seq}: not a NAV_WAYPOINT in a global frame "
                 f"(command {item.command}, frame {item.frame})"
@@ -129,5 +133,5 @@ def mission_waypoints(mission: Mission) -> list[GlobalWaypoint]:
     return [
         GlobalWaypoint.from_item(it)
         for it in mission.items[1:]
-        if it.command == mavlink.MAV_CMD_NAV_WAYPOINT and it.frame in _FRAMES
+        if it.command == CMD_NAV_WAYPOINT and it.frame in _FRAMES
     ]

@@ -7,7 +7,7 @@ Format (text, one item per line)::
 
 Line 1 is the header; the item on the next line (INDEX 0) is the home position (ArduPilot
 keeps seq 0 as home). X/Y are latitude/longitude in degrees for global frames (see
-:data:`mission.plan.GLOBAL_FRAMES`) and the raw integer param5/param6 otherwise.
+:data:`mission.conventions.GLOBAL_FRAMES`) and the raw integer param5/param6 otherwise.
 
 Reading (:func:`parse_waypoints`): fields split on any whitespace (tabs are written); blank
 lines and ``#`` comment lines are skipped; INDEX must count 0, 1, 2, ...; a home line with
@@ -22,8 +22,9 @@ from __future__ import annotations
 
 import math
 
+from mission.conventions import GLOBAL_FRAMES
 from mission.items import Mission, MissionItem
-from mission.plan import GLOBAL_FRAMES, MissionFileError
+from mission.plan import MissionFileError
 
 __all__ = ["WPL_HEADER", "parse_waypoints", "format_waypoints"]
 

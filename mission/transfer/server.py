@@ -55,16 +55,28 @@ from dataclasses import dataclass, field, replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from mission.codec import GLOBAL_FRAMES, item_to_legacy_message, item_to_message, message_to_item
+from mission.codec import item_to_legacy_message, item_to_message, message_to_item
+from mission.conventions import (
+    CMD_NAV_FENCE_CIRCLE_EXCLUSION,
+    CMD_NAV_FENCE_CIRCLE_INCLUSION,
+    CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+    CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+    CMD_NAV_FENCE_RETURN_POINT,
+    CMD_NAV_RALLY_POINT,
+    GLOBAL_FRAMES,
+    MISSION_TYPE_FENCE,
+    MISSION_TYPE_MISSION,
+    MISSION_TYPE_RALLY,
+)
 from mission.items import Mission, MissionItem
 
 __all__ = ["MissionServer", "ServerTimeouts", "DEFAULT_CAPACITY", "validate_item_message"]
 
 Message = object
 
-MISSION = mavlink.MAV_MISSION_TYPE_MISSION
-FENCE = mavlink.MAV_MISSION_TYPE_FENCE
-RALLY = mavlink.MAV_MISSION_TYPE_RALLY
+MISSION = MISSION_TYPE_MISSION
+FENCE = MISSION_TYPE_FENCE
+RALLY = MISSION_TYPE_RALLY
 TYPES = (MISSION, FENCE, RALLY)
 
 #: Default item capacity per mission type (items, home included).
@@ -77,14 +89,14 @@ SUPPORTED_FRAMES: dict[int, frozenset[int]] = {
 }
 FENCE_COMMANDS = frozenset(
     {
-        mavlink.MAV_CMD_NAV_FENCE_RETURN_POINT,
-        mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
-        mavlink.MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
-        mavlink.MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION,
-        mavlink.MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION,
+        CMD_NAV_FENCE_RETURN_POINT,
+        CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION,
+        CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+        CMD_NAV_FENCE_CIRCLE_INCLUSION,
+        CMD_NAV_FENCE_CIRCLE_EXCLUSION,
     }
 )
-RALLY_COMMANDS = frozenset({mavlink.MAV_CMD_NAV_RALLY_POINT})
+RALLY_COMMANDS = frozenset({CMD_NAV_RALLY_POINT})
 
 _PARAM_RESULTS = (
     mavlink.MAV_MISSION_INVALID_PARAM1,

@@ -12,7 +12,8 @@ from dataclasses import astuple
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from mission.items import MAV_MISSION_TYPE_FENCE, Mission, MissionItem
+from mission.conventions import MISSION_TYPE_FENCE
+from mission.items import Mission, MissionItem
 from mission.transfer import (
     ClearClient,
     DownloadClient,
@@ -118,7 +119,7 @@ def test_upload_ignores_traffic_not_for_it():
     assert client.handle(wire(other_vehicle, src=(2, 1)), 10.1) == []
     other_gcs = mavlink.MAVLink_mission_request_int_message(254, 190, 0, 0)
     assert client.handle(wire(other_gcs), 10.1) == []
-    fence = mavlink.MAVLink_mission_request_int_message(*GCS, 0, MAV_MISSION_TYPE_FENCE)
+    fence = mavlink.MAVLink_mission_request_int_message(*GCS, 0, MISSION_TYPE_FENCE)
     assert client.handle(wire(fence), 10.1) == []
     telemetry = mavlink.MAVLink_attitude_message(1, 0.1, 0.2, 0.3, 0, 0, 0)
     assert client.handle(wire(telemetry), 10.1) == []
@@ -248,10 +249,10 @@ def test_vehicle_cancellation_is_a_rejection():
 
 
 def test_empty_upload_finishes_on_ack():
-    client = UploadClient(Mission((), MAV_MISSION_TYPE_FENCE), *VEHICLE)
+    client = UploadClient(Mission((), MISSION_TYPE_FENCE), *VEHICLE)
     (count,) = client.start(0.0)
-    assert count.count == 0 and count.mission_type == MAV_MISSION_TYPE_FENCE
-    client.handle(ack(mavlink.MAV_MISSION_ACCEPTED, MAV_MISSION_TYPE_FENCE), 0.1)
+    assert count.count == 0 and count.mission_type == MISSION_TYPE_FENCE
+    client.handle(ack(mavlink.MAV_MISSION_ACCEPTED, MISSION_TYPE_FENCE), 0.1)
     assert client.state == "done"
 
 
@@ -332,12 +333,12 @@ def test_download_legacy_float_item_is_converted_to_dege7():
 
 
 def test_clear_accepts_and_rejects():
-    client = ClearClient(MAV_MISSION_TYPE_FENCE, *VEHICLE)
+    client = ClearClient(MISSION_TYPE_FENCE, *VEHICLE)
     (msg,) = client.start(0.0)
-    assert msg.get_type() == "MISSION_CLEAR_ALL" and msg.mission_type == MAV_MISSION_TYPE_FENCE
+    assert msg.get_type() == "MISSION_CLEAR_ALL" and msg.mission_type == MISSION_TYPE_FENCE
     client.handle(ack(mavlink.MAV_MISSION_ACCEPTED, 0), 0.1)  # other type: ignored
     assert client.state == "running"
-    client.handle(ack(mavlink.MAV_MISSION_ACCEPTED, MAV_MISSION_TYPE_FENCE), 0.1)
+    client.handle(ack(mavlink.MAV_MISSION_ACCEPTED, MISSION_TYPE_FENCE), 0.1)
     assert client.state == "done"
     client = ClearClient(0, *VEHICLE)
     client.start(0.0)
