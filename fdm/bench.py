@@ -14,7 +14,10 @@ Figures (each the best of ``repeats`` runs, since interference only ever slows a
 - ``aircraft_only_realtime_factor``: the JSBSim adapter stepping with fixed controls (state
   read-back, no control);
 - ``no_io_realtime_factor``: harness without endpoints or truth log (control + mode logic);
-- ``harness_overhead_us_per_step``: (1/realtime_factor - 1/bare) per 120 Hz step, in us.
+- ``harness_overhead_us_per_step``: (1/realtime_factor - 1/bare) per 120 Hz step, in us;
+- ``physics_frames_per_sim_second``: JSBSim frames the full harness integrated (JSBSim's own
+  frame counter) per second of sim time it flew: the work behind the rate, 120 when lockstep
+  holds (a count, so it does not vary with the machine's load).
 
 ``--quick`` flies 5 s once (plumbing check); the full run flies 60 s, best of 3.
 """
@@ -71,7 +74,8 @@ def _aircraft_only(scenario, seconds: float) -> float:
     return seconds / (time.perf_counter() - t0)
 
 
-def _harness(scenario, seconds: float, with_io: bool) -> float:
+def _harness(scenario, seconds: float, with_io: bool) -> tuple[float, float]:
+    """(sim seconds per wall second, JSBSim frames per sim second) of one harness run."""
     from fdm.endpoint import EndpointSet
     from fdm.sim import Sitl
     from mission.truth import TruthLogWriter, header_from_scenario
@@ -83,9 +87,12 @@ def _harness(scenario, seconds: float, with_io: bool) -> float:
         truth = TruthLogWriter(os.devnull, header_from_scenario(scenario, 10.0))
     sitl = Sitl(scenario, endpoints=endpoints, truth=truth)
     try:
+        frame0, sim0 = sitl.aircraft.property("simulation/frame"), sitl.state.t_s
         t0 = time.perf_counter()
         sitl.run(duration_s=seconds, speedup=0.0)
-        return seconds / (time.perf_counter() - t0)
+        wall = time.perf_counter() - t0
+        frames = sitl.aircraft.property("simulation/frame") - frame0
+        return seconds / wall, frames / (sitl.state.t_s - sim0)
     finally:
         sitl.close()
         if sink is not None:
@@ -98,12 +105,15 @@ def run(quick: bool = False) -> dict:
     scenario = load_builtin(SCENARIO)
     seconds, repeats = (5.0, 1) if quick else (60.0, 3)
     figures: dict[str, list[float]] = {"bare": [], "aircraft": [], "no_io": [], "full": []}
+    frame_rates: list[float] = []
     for i in range(repeats):
         print(f"swerve bench sitl: round {i + 1}/{repeats}", file=sys.stderr)
         figures["bare"].append(_bare_jsbsim(scenario, seconds))
         figures["aircraft"].append(_aircraft_only(scenario, seconds))
-        figures["no_io"].append(_harness(scenario, seconds, with_io=False))
-        figures["full"].append(_harness(scenario, seconds, with_io=True))
+        figures["no_io"].append(_harness(scenario, seconds, with_io=False)[0])
+        rate, frames_per_sim_s = _harness(scenario, seconds, with_io=True)
+        figures["full"].append(rate)
+        frame_rates.append(frames_per_sim_s)
     best = {k: max(v) for k, v in figures.items()}
     overhead_us = (1.0 / best["full"] - 1.0 / best["bare"]) / 120.0 * 1e6
     return {
@@ -117,6 +127,7 @@ def run(quick: bool = False) -> dict:
         "aircraft_only_realtime_factor": round(best["aircraft"], 1),
         "no_io_realtime_factor": round(best["no_io"], 1),
         "harness_overhead_us_per_step": round(overhead_us, 1),
+        "physics_frames_per_sim_second": round(min(frame_rates), 3),
         "target_realtime_factor": 100.0,
         "meets_target": best["full"] >= 100.0,
         "all_runs": {k: [round(x, 1) for x in v] for k, v in figures.items()},
