@@ -101,6 +101,11 @@ class Home:
         return GeoOrigin(self.lat_deg, self.lon_deg, self.alt_amsl_m)
 
 
+def _flag(bit: int) -> property:
+    """A read-only bool property: is ``bit`` set in the value's ``flags``."""
+    return property(lambda self: bool(self.flags & bit))
+
+
 @dataclass(frozen=True)
 class TrafficReport:
     """One ADSB_VEHICLE in SI units; validity is in ``flags`` (ADSB_FLAGS_*, read through the
@@ -130,25 +135,11 @@ class TrafficReport:
     squawk: int
     origin: GeoOrigin | None = None
 
-    @property
-    def coords_valid(self) -> bool:
-        return bool(self.flags & mavlink.ADSB_FLAGS_VALID_COORDS)
-
-    @property
-    def altitude_valid(self) -> bool:
-        return bool(self.flags & mavlink.ADSB_FLAGS_VALID_ALTITUDE)
-
-    @property
-    def heading_valid(self) -> bool:
-        return bool(self.flags & mavlink.ADSB_FLAGS_VALID_HEADING)
-
-    @property
-    def velocity_valid(self) -> bool:
-        return bool(self.flags & mavlink.ADSB_FLAGS_VALID_VELOCITY)
-
-    @property
-    def vertical_velocity_valid(self) -> bool:
-        return bool(self.flags & mavlink.ADSB_FLAGS_VERTICAL_VELOCITY_VALID)
+    coords_valid = _flag(mavlink.ADSB_FLAGS_VALID_COORDS)
+    altitude_valid = _flag(mavlink.ADSB_FLAGS_VALID_ALTITUDE)
+    heading_valid = _flag(mavlink.ADSB_FLAGS_VALID_HEADING)
+    velocity_valid = _flag(mavlink.ADSB_FLAGS_VALID_VELOCITY)
+    vertical_velocity_valid = _flag(mavlink.ADSB_FLAGS_VERTICAL_VELOCITY_VALID)
 
 
 _SETPOINT_COMMANDS = frozenset(

@@ -97,13 +97,13 @@ class PlannerAdapter:
         options: PlannerOptions = PlannerOptions(),
         config=None,
     ):
-        self.plan = plan
-        self.settings = settings
-        self.options = options
-        self._config = config
+        self.plan, self.settings, self.options, self._config = plan, settings, options, config
+        self._reset_requested = False
+        self._forget()
+
+    def _forget(self) -> None:
         self.planner = None
         self._table = None
-        self._reset_requested = False
 
     def _build(self, state) -> None:
         speed = float(np.hypot(state.vn_m_s, state.ve_m_s))
@@ -139,8 +139,7 @@ class PlannerAdapter:
     def replan(self, state, tracks, now_s: float) -> PlanOutcome:
         if self._reset_requested:
             self._reset_requested = False
-            self.planner = None
-            self._table = None
+            self._forget()
         built = self.planner is None
         if built:
             self._build(state)

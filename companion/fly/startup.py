@@ -26,7 +26,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from companion.decode import Decoded, Decoder, Home, StateAssembler
+from companion.decode import Decoded, Decoder, StateAssembler
 from companion.fly.flight_plan import (
     FlightPlan,
     plan_from_mission,
@@ -48,7 +48,8 @@ TUNING_PARAMS = ("NAVL1_PERIOD", "NAVL1_DAMPING", "WP_LOITER_RAD")
 
 @dataclass(frozen=True)
 class FlySetup:
-    """What start-up learnt; the :class:`companion.fly.runner.Runner` is built from it."""
+    """What start-up learnt; the :class:`companion.fly.runner.Runner` is built from it. The
+    decoder knows the origin of the local frame (the plan's) and the vehicle's home."""
 
     link: Link
     decoder: Decoder
@@ -57,14 +58,6 @@ class FlySetup:
     params: dict[str, float]
     backlog: tuple[Decoded, ...] = ()
     fence_error: str | None = None
-
-    @property
-    def origin(self) -> GeoOrigin | None:
-        return self.decoder.origin
-
-    @property
-    def home(self) -> Home | None:
-        return self.decoder.home
 
 
 def with_tuning(config: FlyConfig, params: dict[str, float]) -> FlyConfig:
