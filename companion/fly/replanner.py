@@ -39,13 +39,18 @@ __all__ = [
 
 @dataclass(frozen=True)
 class AircraftSettings:
-    """What the planner assumes of the aircraft and its sensing: planning airspeed (m/s),
-    minimum turn radius, R_safe, R_view and the traffic vertical band (m)."""
+    """What the planner assumes of the aircraft and its sensing (defaults: ``swerve fly``'s
+    without ``--scenario``)."""
 
+    #: planning airspeed, m/s
     airspeed_m_s: float = 23.0
+    #: the aircraft's minimum turn radius (κmax = 1 / it), m
     min_turn_radius_m: float = 100.0
+    #: R_safe: the separation the planner keeps from every intruder, m
     safe_radius_m: float = 50.0
+    #: R_view: traffic farther than this (horizontally) is not planned around, m
     view_range_m: float = 1500.0
+    #: traffic more than this above or below is not planned around, m
     vertical_band_m: float = 30.0
 
 
