@@ -24,11 +24,9 @@ __all__ = [
 ]
 
 
-def item_to_message(
-    item: MissionItem, target_system: int, target_component: int
-) -> mavlink.MAVLink_mission_item_int_message:
-    """One MISSION_ITEM_INT addressed to ``target_system``/``target_component``."""
-    return mavlink.MAVLink_mission_item_int_message(
+def _fields(item: MissionItem, target_system: int, target_component: int, x, y) -> tuple:
+    """The MISSION_ITEM(_INT) constructor arguments, in field order, with ``x``/``y`` given."""
+    return (
         target_system,
         target_component,
         item.seq,
@@ -40,10 +38,19 @@ def item_to_message(
         item.param2,
         item.param3,
         item.param4,
-        item.x,
-        item.y,
+        x,
+        y,
         item.z,
         item.mission_type,
+    )
+
+
+def item_to_message(
+    item: MissionItem, target_system: int, target_component: int
+) -> mavlink.MAVLink_mission_item_int_message:
+    """One MISSION_ITEM_INT addressed to ``target_system``/``target_component``."""
+    return mavlink.MAVLink_mission_item_int_message(
+        *_fields(item, target_system, target_component, item.x, item.y)
     )
 
 
@@ -53,21 +60,7 @@ def item_to_legacy_message(
     """The deprecated float MISSION_ITEM (answer to a MISSION_REQUEST); degrees in global frames."""
     scale = 1e-7 if item.frame in GLOBAL_FRAMES else 1.0
     return mavlink.MAVLink_mission_item_message(
-        target_system,
-        target_component,
-        item.seq,
-        item.frame,
-        item.command,
-        item.current,
-        item.autocontinue,
-        item.param1,
-        item.param2,
-        item.param3,
-        item.param4,
-        item.x * scale,
-        item.y * scale,
-        item.z,
-        item.mission_type,
+        *_fields(item, target_system, target_component, item.x * scale, item.y * scale)
     )
 
 

@@ -102,9 +102,10 @@ class _Client:
         mission_type: int,
         target_system: int,
         target_component: int,
-        timeouts: TransferTimeouts | None,
-        own_system: int | None,
-        own_component: int | None,
+        *,
+        timeouts: TransferTimeouts | None = None,
+        own_system: int | None = None,
+        own_component: int | None = None,
     ) -> None:
         self.mission_type = int(mission_type)
         self.target_system = int(target_system)
@@ -226,9 +227,9 @@ class UploadClient(_Client):
             mission.mission_type,
             target_system,
             target_component,
-            timeouts,
-            own_system,
-            own_component,
+            timeouts=timeouts,
+            own_system=own_system,
+            own_component=own_component,
         )
         self.mission = mission
         self._sent: set[int] = set()
@@ -342,7 +343,12 @@ class DownloadClient(_Client):
         own_component: int | None = None,
     ) -> None:
         super().__init__(
-            mission_type, target_system, target_component, timeouts, own_system, own_component
+            mission_type,
+            target_system,
+            target_component,
+            timeouts=timeouts,
+            own_system=own_system,
+            own_component=own_component,
         )
         self.count: int | None = None
         self.items: list = []
@@ -417,20 +423,6 @@ class ClearClient(_Client):
     """Delete the vehicle's items of ``mission_type`` (MAV_MISSION_TYPE_ALL clears all)."""
 
     operation = "clear"
-
-    def __init__(
-        self,
-        mission_type: int,
-        target_system: int,
-        target_component: int,
-        *,
-        timeouts: TransferTimeouts | None = None,
-        own_system: int | None = None,
-        own_component: int | None = None,
-    ) -> None:
-        super().__init__(
-            mission_type, target_system, target_component, timeouts, own_system, own_component
-        )
 
     def _clear(self) -> Message:
         return mavlink.MAVLink_mission_clear_all_message(
