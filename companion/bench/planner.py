@@ -127,7 +127,22 @@ def _problem(sit: Situation):
     zones = ZONES5[: sit.n_zones]
     wps = [Waypoint(0.0, 0.0, 0.0), Waypoint(2500.0, 0.0, 0.0)]
     planner = Planner(wps, zones, PlannerConfig(), seed=7, clock=time.perf_counter)
-    return planner, planner.problem_at_start(_tracks(sit), 0.0)
+    return planner, problem_at_start(planner, _tracks(sit))
+
+
+def problem_at_start(planner, tracks, now: float = 0.0):
+    """The problem the planner's first replan would solve with the aircraft at waypoint 0
+    (its state is not changed): the first leg cut airspeed * t_s ahead, the intruders at the
+    cut time."""
+    from companion.planning.progress import CurveTable
+    from companion.planning.traffic import intruders_at_cut
+
+    lim, t_s = planner.limits, planner.config.replan_period_s
+    leg = planner.legs[0].curve
+    s_cut = CurveTable.of_curve(leg).param_at(lim.airspeed_m_s * t_s)
+    pos = planner.waypoints[0].position_m
+    intr = intruders_at_cut(tracks, pos, now, now + t_s, lim, set())
+    return planner.problem(leg.split(s_cut)[1], intr)
 
 
 def problem_length(problem, curve) -> float:
@@ -292,16 +307,22 @@ def _recording_planner(e, k_max: int):
     from companion.planning.planner import Planner, PlannerConfig
 
     class Recorder(Planner):
+        def __init__(self, *args, **kw):
+            super().__init__(*args, **kw)
+            self.recorded, self.last, self.steps = [], -1000, 0
+
+        def step(self, state, tracks, now):
+            self.steps += 1
+            return super().step(state, tracks, now)
+
         def optimise(self, problem, feasible0, t0):
-            step = self.stats["steps"]
+            step = self.steps
             if not feasible0 and len(self.recorded) < k_max and step - self.last >= 20:
                 self.recorded.append((step, problem))
                 self.last = step
             return super().optimise(problem, feasible0, t0)
 
-    p = Recorder(e.waypoints, e.zones, PlannerConfig(), seed=0, clock=time.perf_counter)
-    p.recorded, p.last = [], -1000
-    return p
+    return Recorder(e.waypoints, e.zones, PlannerConfig(), seed=0, clock=time.perf_counter)
 
 
 def _closed_loop(quick: bool) -> tuple[dict, list, list]:

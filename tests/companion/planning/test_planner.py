@@ -69,18 +69,60 @@ def test_replans_around_a_head_on_intruder_keeping_continuity():
     assert np.abs(pts[:, 1]).max() > 50.0  # it swerved
 
 
-def test_same_seed_same_paths_different_inputs_do_not_crash():
-    def run(seed):
-        p = _planner(seed)
-        out = []
-        for k in range(25):
-            t = 0.1 * k
-            r = p.step(_state(t, V * t), _head_on(t), t)
-            out.append(np.concatenate([c.control_points.ravel() for c in r.path]))
-        return out
+def _crossing(t):
+    return [Track.level(8, t, 700.0, -600.0 + 25.0 * t, 0.0, 25.0)]
 
-    a, b = run(5), run(5)
-    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+
+def _no_traffic(t):
+    return []
+
+
+KNOWN_FLAGS = {
+    "fast_path", "validated", "rebased", "fresh_base", "no_freedom", "infeasible_kept_previous",
+    "infeasible_best_effort", "intruder_inside_safe_radius", "bad_track", "bad_state",
+    "waypoint_reached", "mission_complete", "leg_advanced", "final_approach", "leg_infeasible",
+}  # fmt: skip
+
+
+def _fly(seed, traffic, steps=25):
+    """Control points of every step's path, and the results, flying straight ahead."""
+    p = _planner(seed)
+    paths, results = [], []
+    for k in range(steps):
+        t = 0.1 * k
+        r = p.step(_state(t, V * t), traffic(t), t)
+        paths.append(np.concatenate([c.control_points.ravel() for c in r.path]))
+        results.append(r)
+    return paths, results
+
+
+def _same(a, b):
+    return len(a) == len(b) and all(
+        x.shape == y.shape and np.array_equal(x, y) for x, y in zip(a, b, strict=True)
+    )
+
+
+def test_same_seed_and_inputs_give_the_same_paths():
+    a, _ = _fly(5, _head_on)
+    b, _ = _fly(5, _head_on)
+    assert _same(a, b)
+
+
+def test_different_inputs_give_defined_and_different_results():
+    # 6 s: long enough for the optimiser's answers (seeded) to be taken
+    base, _ = _fly(5, _head_on, steps=60)
+    for seed, traffic in ((6, _head_on), (5, _crossing), (5, _no_traffic)):
+        paths, results = _fly(seed, traffic, steps=60)
+        assert not _same(paths, base), (seed, traffic.__name__)
+        for r in results:  # defined: a continuous, finite path and known flags
+            assert r.flags <= KNOWN_FLAGS and np.isfinite(r.violation)
+            assert all(np.all(np.isfinite(c.control_points)) for c in r.path)
+            ends = zip(r.path, r.path[1:], strict=False)
+            assert all(np.allclose(c.evaluate(1.0), d.evaluate(0.0), atol=1e-6) for c, d in ends)
+        if traffic is _no_traffic:
+            assert all(r.flags == {"fast_path"} and not r.optimised for r in results)
+        else:
+            assert any(r.optimised for r in results) and results[-1].intruders_in_view == 1
 
 
 def test_infeasible_keeps_previous_curve_and_flags_it():

@@ -1,0 +1,113 @@
+"""Mission progress and the cut point: the curve table, projection, cut, legs, waypoints."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from companion.planning.initial_path import LegPlan
+from companion.planning.nurbs import NurbsCurve
+from companion.planning.progress import CurveTable, MissionProgress
+from companion.state import Waypoint
+
+
+def _line(a, b, n=7) -> NurbsCurve:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return NurbsCurve(a + np.linspace(0.0, 1.0, n)[:, None] * (b - a), np.ones(n), 3)
+
+
+def _leg(a, b, yaw) -> LegPlan:
+    return LegPlan(_line(a, b), True, (), {}, yaw, yaw)
+
+
+WPS = [Waypoint(0, 0, 0.0), Waypoint(1000, 0, 0.0), Waypoint(1000, 800, np.pi / 2)]
+
+
+def _progress(runout=None) -> MissionProgress:
+    legs = [_leg((0, 0), (1000, 0), 0.0), _leg((1000, 0), (1000, 800), np.pi / 2)]
+    return MissionProgress(WPS, legs, runout)
+
+
+def test_table_arc_length_parameter_and_projection():
+    curve = _line((0, 0), (1000, 0))
+    tab = CurveTable.of_curve(curve)
+    assert tab.length_m == pytest.approx(1000.0)
+    s = tab.param_at(400.0)
+    assert curve.evaluate(s)[0] == pytest.approx(400.0, abs=0.5)
+    assert tab.project(np.array([120.0, 35.0])) == pytest.approx(120.0, abs=1e-6)
+    # behind the start: negative along-track distance, not 0
+    assert tab.project(np.array([-40.0, 10.0])) == pytest.approx(-40.0)
+    # only the first window is searched: a point near the far end projects onto the window's end
+    assert tab.project(np.array([900.0, 0.0]), window_m=250.0) < 260.0
+
+
+def test_table_after_a_cut_is_the_tail_sampled():
+    curve = NurbsCurve(np.array([[0, 0], [300, 50], [600, -80], [900, 40], [1200, 0.0]]),
+                       np.ones(5), 3)  # fmt: skip
+    tab = CurveTable.of_curve(curve)
+    s_cut = tab.param_at(350.0)
+    _, tail = curve.split(s_cut)
+    cut = tab.after_cut(s_cut, tail)
+    assert cut.s[0] == 0.0 and np.all(np.diff(cut.s) > 0) and cut.s[-1] == pytest.approx(1.0)
+    np.testing.assert_allclose(cut.points_m, tail.evaluate(cut.s), atol=1e-6)
+    assert cut.length_m == pytest.approx(tab.length_m - 350.0, abs=0.5)
+
+
+def test_cut_splits_ahead_of_the_aircraft_and_commits_the_piece_behind():
+    p = _progress()
+    flags: set[str] = set()
+    p.cut(np.array([100.0, 5.0]), 2.3, flags)
+    assert flags == set() and p.leg == 0
+    # the table maps arc length to the parameter linearly between samples: centimetres
+    assert p.tail.evaluate(0.0) == pytest.approx([102.3, 0.0], abs=0.05)
+    assert len(p.head) == 1 and np.allclose(p.head[0].evaluate(1.0), p.tail.evaluate(0.0))
+    assert p.table.length_m == pytest.approx(1000.0 - p.tail.evaluate(0.0)[0], abs=1e-6)
+    # the aircraft behind the start: the cut stays where it is
+    p = _progress()
+    p.cut(np.array([-300.0, 0.0]), 2.3, flags)
+    assert p.tail.evaluate(0.0) == pytest.approx([0.0, 0.0]) and p.head == ()
+
+
+def test_cut_past_a_leg_end_moves_to_the_next_leg_then_to_the_final_approach():
+    p = _progress()
+    flags: set[str] = set()
+    for north in range(0, 1000, 100):  # the projection searches near the last cut only
+        p.cut(np.array([north, 0.0]), 2.3, flags)
+    assert flags == set() and p.leg == 0
+    p.cut(np.array([995.0, 0.0]), 10.0, flags)
+    assert flags == {"leg_advanced"} and p.leg == 1
+    assert p.tail.evaluate(0.0) == pytest.approx([1000.0, 5.0], abs=0.05)
+    assert p.goal_pose[0].tolist() == [1000.0, 800.0] and p.goal_pose[1] == pytest.approx(np.pi / 2)
+    for east in range(0, 800, 100):
+        p.cut(np.array([1000.0, east]), 2.3, flags)
+    assert "final_approach" not in flags
+    p.cut(np.array([1000.0, 795.0]), 10.0, flags)
+    assert "final_approach" in flags and p.tail is None
+
+
+def test_waypoints_reached_within_the_radius_or_once_passed():
+    p = _progress()
+    flags: set[str] = set()
+    p.update_reached(np.array([900.0, 0.0]), flags)
+    assert p.next_waypoint == 1 and flags == set()
+    p.update_reached(np.array([960.0, 10.0]), flags)  # within 50 m
+    assert p.next_waypoint == 2 and flags == {"waypoint_reached"}
+    # the last one: passed along its yaw, but only counts once the cut is on its leg
+    p.update_reached(np.array([1000.0, 900.0]), flags)
+    assert p.next_waypoint == 2
+    p.leg = 2
+    p.update_reached(np.array([1000.0, 900.0]), flags)
+    assert p.mission_complete and "mission_complete" in flags
+
+
+def test_path_is_head_current_next_leg_and_the_runout():
+    runout = _line((1000, 800), (1000, 1100), n=4)
+    p = _progress(runout)
+    path = p.path()
+    assert len(path) == 3 and path[1] is p.legs[1].curve and path[2] is runout
+    p.cut(np.array([500.0, 0.0]), 2.3, set())
+    path = p.path()
+    assert len(path) == 4 and path[0] is p.head[0] and path[1] is p.tail
+    ends = [(c.evaluate(1.0), d.evaluate(0.0)) for c, d in zip(path, path[1:], strict=False)]
+    assert all(np.allclose(e, s, atol=1e-6) for e, s in ends)  # end to end
+    assert len(_progress(None).path()) == 2  # no run-out configured
