@@ -173,6 +173,12 @@ class _Client:
         self.error = error
         self.next_deadline_s = float("inf")
 
+    def _rejected(self, result: int) -> None:
+        """The vehicle's MISSION_ACK ``result`` (not ACCEPTED) ends the transfer."""
+        self._finish(
+            MissionRejected(result, operation=self.operation, mission_type=self.mission_type)
+        )
+
     def _ack(self, result: int) -> Message:
         return mavlink.MAVLink_mission_ack_message(
             self.target_system, self.target_component, result, self.mission_type
@@ -319,9 +325,7 @@ class UploadClient(_Client):
                 # ArduPilot: "not receiving" -> it may be done (one answer per re-sent copy)
                 return [] if self.confirming else self._confirm(now_s)
             else:
-                self._finish(
-                    MissionRejected(result, operation="upload", mission_type=self.mission_type)
-                )
+                self._rejected(result)
             return []
         self.ignored += 1
         return []
@@ -411,9 +415,7 @@ class DownloadClient(_Client):
             if result == ACCEPTED:
                 self.ignored += 1  # stale
             else:
-                self._finish(
-                    MissionRejected(result, operation="download", mission_type=self.mission_type)
-                )
+                self._rejected(result)
             return []
         self.ignored += 1
         return []
@@ -442,5 +444,5 @@ class ClearClient(_Client):
         if result == ACCEPTED:
             self._finish()
         else:
-            self._finish(MissionRejected(result, operation="clear", mission_type=self.mission_type))
+            self._rejected(result)
         return []
