@@ -335,11 +335,16 @@ def _closed_loop(quick: bool) -> tuple[dict, list, list]:
 
     runs = {}
     all_ms = []
-    cases = [("head-on", True)] if quick else []
+    cases = [("synthetic-head-on", True)] if quick else []
     if not quick:
-        for name in ("head-on", "crossing", "overtaking", "crowded"):
+        for name in (
+            "synthetic-head-on",
+            "synthetic-crossing",
+            "synthetic-overtaking",
+            "synthetic-crowded-12",
+        ):
             cases += [(name, True), (name, False)]
-        cases.append(("crowded-20", True))
+        cases.append(("synthetic-crowded-20", True))
     for name, vo in cases:
         print(f"  closed loop {name} vo={'on' if vo else 'off'} ...", file=sys.stderr)
         e = encounter(name)
@@ -400,7 +405,8 @@ def run(quick: bool) -> dict:
     loops, all_ms, recorded = _closed_loop(quick)
     print("swerve bench planner: situations", file=sys.stderr)
     static = _static(quick, recorded)
-    key = "crowded-20/vo-on" if "crowded-20/vo-on" in loops else next(iter(loops))
+    key = "synthetic-crowded-20/vo-on"
+    key = key if key in loops else next(iter(loops))
     pooled = np.concatenate(all_ms)
     return {
         "replan_ms_p50": loops[key]["replan_ms_p50"],

@@ -3,17 +3,24 @@
 Inputs: waypoints, no-fly zones, intruders (in-code :class:`~companion.sim.traffic.Intruder` s or
 scenario ``TrafficSpec`` s), a :class:`~companion.planning.planner.PlannerConfig`, the duration
 and the step sizes. Output: a :class:`ClosedLoopResult` (the flown trajectory, intruder
-trajectories, per-replan statistics and the outcome metrics). Rates: aircraft and guidance at
+trajectories, per-replan statistics and the outcome). Rates: aircraft and guidance at
 1 / dt_s (default 50 Hz), planner every t_s (0.1 s) of simulated time, traffic sensed perfectly
 at every replan (position and velocity valid at that instant). State: all inside one call; the
 planner's clock is injected (default: a clock that does not advance, so runs repeat bit for bit
 and no deadline truncates the optimiser; pass ``time.perf_counter`` to measure replan times).
+
+The loop is level at ``altitude_m``: ownship down is ``-altitude_m`` and an intruder is sensed
+(for the planner, and in ``intruders_m``) only while its down is within ``separation_band_m``
+of ours. The outcome is scored by ``mission.scoring`` from the truth log of every step
+(:mod:`companion.sim.outcome`), with the header a SITL flight of the same mission writes, so
+losses of separation (episodes), incursions and waypoints reached mean what they mean for a
+SITL flight.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -22,8 +29,17 @@ from companion.guidance.vector_field import GuidanceParams, PathTable, guidance_
 from companion.planning.initial_path import Waypoint
 from companion.planning.planner import Planner, PlannerConfig
 from companion.sim.dubins import DubinsParams, DubinsState, dubins_step
+from companion.sim.outcome import (
+    IntruderTruth,
+    Trajectory,
+    truth_header,
+    truth_log,
+    waypoint_passes,
+)
 from companion.sim.traffic import TrafficModel
 from companion.state import Track, VehicleState
+from mission.scoring import score
+from mission.truth import TruthLog, header_from_scenario
 from mission.zones import ZoneSet
 
 __all__ = ["ClosedLoopResult", "run_closed_loop", "run_scenario", "frozen_clock"]
@@ -36,72 +52,68 @@ def frozen_clock() -> float:
 
 @dataclass(frozen=True)
 class ClosedLoopResult:
+    """A closed-loop run. The outcome figures are ``summary``'s (``mission.scoring.score`` of
+    ``truth``, with the replan statistics); the properties below read them under the names
+    callers use. ``waypoint_yaw_error_deg`` / ``waypoint_miss_m``: per waypoint after the
+    first, at the closest sample of its pass (:func:`companion.sim.outcome.waypoint_passes`)."""
+
     t_s: np.ndarray  # (T,)
     own_m: np.ndarray  # (T, 2) north, east
     course_rad: np.ndarray  # (T,)
-    intruders_m: dict  # icao -> (T, 2), NaN where absent
+    intruders_m: dict  # icao -> (T, 2) as sensed (in the vertical band), NaN where absent
     replan_ms: np.ndarray  # (R,) elapsed per replan, as read from the planner's clock
     replans: int
     optimised: int
     infeasible_replans: int
     flags: dict  # flag -> count over all replans
-    min_separation_m: float | None
-    losses_of_separation: int  # intruders that came closer than R_safe at least once
-    min_zone_distance_m: float | None  # signed distance (m), < 0 = incursion
-    nfz_incursions: int
-    waypoint_reached: tuple[bool, ...]  # per waypoint after the first, in order
-    waypoint_yaw_error_deg: tuple[float, ...]  # at the point of closest approach
+    trajectory: Trajectory  # every step, 3-D, with the intruders' truth
+    truth: TruthLog  # the trajectory's truth log, in memory
+    summary: dict  # mission.scoring.score(truth, replan_stats=...)
+    waypoint_yaw_error_deg: tuple[float, ...]
     waypoint_miss_m: tuple[float, ...]
-    max_flown_curvature_per_m: float
-    max_cross_track_m: float
-    mission_complete: bool
-    flown_length_m: float
+    max_cross_track_m: float  # from the guidance path, until the planner's mission end
+
+    @property
+    def min_separation_m(self) -> float | None:
+        return self.summary["min_separation_m"]
+
+    @property
+    def losses_of_separation(self) -> int:
+        """Loss-of-separation episodes over all intruders."""
+        return self.summary["losses_of_separation"]
+
+    @property
+    def min_nfz_clearance_m(self) -> float | None:
+        """Smallest signed distance to a zone boundary (< 0: inside); None without zones."""
+        return self.summary["min_nfz_clearance_m"]
+
+    @property
+    def nfz_incursions(self) -> int:
+        return self.summary["nfz_incursions"]
+
+    @property
+    def waypoint_reached(self) -> tuple[bool, ...]:
+        """Per waypoint after the first, in order (reached in order, as scoring counts)."""
+        n = self.summary["waypoints_reached"]
+        return tuple(i < n for i in range(self.summary["waypoints_total"]))
+
+    @property
+    def mission_complete(self) -> bool:
+        return self.summary["mission_complete"]
+
+    @property
+    def max_flown_curvature_per_m(self) -> float:
+        return self.summary["max_flown_curvature_per_m"]
+
+    @property
+    def flown_length_m(self) -> float:
+        """Horizontal length flown until the last waypoint was reached (all of it if never)."""
+        return self.summary["flown_length_m"]
 
 
-def _metrics(waypoints, zones, safe_radius_m, t, own, course, intr, v_m_s, dt):
-    min_sep = None
-    losses = 0
-    for traj in intr.values():
-        d = np.hypot(*(traj - own).T)
-        d = d[np.isfinite(d)]
-        if d.size:
-            min_sep = float(d.min()) if min_sep is None else min(min_sep, float(d.min()))
-            losses += int(d.min() < safe_radius_m)
-    zd = None
-    incursions = 0
-    if len(zones):
-        sd = zones.signed_distance(own)
-        zd = float(sd.min())
-        incursions = int(np.count_nonzero(np.diff((sd < 0).astype(int)) == 1) + (sd[0] < 0))
-    reached, yaw_err, miss = [], [], []
-    start = 0
-    for wp in waypoints[1:]:
-        d = np.hypot(*(own[start:] - wp.position_m).T)
-        if d.size == 0:
-            reached.append(False)
-            yaw_err.append(float("nan"))
-            miss.append(float("nan"))
-            continue
-        # first local minimum within the acceptance radius, else the global minimum
-        inside = np.flatnonzero(d <= wp.acceptance_radius_m)
-        if inside.size:
-            seg_end = inside[0]
-            while seg_end + 1 < d.size and d[seg_end + 1] <= wp.acceptance_radius_m:
-                seg_end += 1
-            k = inside[0] + int(np.argmin(d[inside[0] : seg_end + 1]))
-        else:
-            k = int(np.argmin(d))
-        reached.append(bool(d[k] <= wp.acceptance_radius_m))
-        miss.append(float(d[k]))
-        if wp.yaw_rad is None:
-            yaw_err.append(0.0)
-        else:
-            e = (course[start + k] - wp.yaw_rad + np.pi) % (2 * np.pi) - np.pi
-            yaw_err.append(float(np.degrees(abs(e))))
-        start += k
-    dpsi = np.abs((np.diff(course) + np.pi) % (2 * np.pi) - np.pi)
-    kappa = float(dpsi.max() / (v_m_s * dt)) if dpsi.size else 0.0
-    return min_sep, losses, zd, incursions, tuple(reached), tuple(yaw_err), tuple(miss), kappa
+def _stack(rows: list, n: int) -> np.ndarray:
+    """(T, n) from per-step rows, None -> NaN."""
+    return np.array([r if r is not None else (np.nan,) * n for r in rows], dtype=float)
 
 
 def run_closed_loop(
@@ -118,10 +130,15 @@ def run_closed_loop(
     use_vo: bool | None = None,
     planner: Planner | None = None,
     trace: list | None = None,
+    altitude_m: float = 0.0,
+    separation_band_m: float = 30.0,
+    header: Mapping[str, object] | None = None,
 ) -> ClosedLoopResult:
     """Fly the mission from waypoint 0 (on its yaw) until complete or ``duration_s``.
 
-    ``trace``: if a list is given, every PlanResult is appended to it (diagnostics)."""
+    ``trace``: if a list is given, every PlanResult is appended to it (diagnostics).
+    ``header``: the truth-log header to score under (default: :func:`truth_header` of this
+    mission, the planner's safe radius and turn radius, ``altitude_m`` and the band)."""
     config = config or PlannerConfig()
     if use_vo is not None:
         config = replace(config, limits=replace(config.limits, use_vo=use_vo))
@@ -130,16 +147,28 @@ def run_closed_loop(
     traffic = intruders if isinstance(intruders, TrafficModel) else TrafficModel.of(intruders)
     if planner is None:
         planner = Planner(waypoints, zs, config, seed=seed, clock=clock)
+    if header is None:
+        header = truth_header(
+            waypoints,
+            zs,
+            safe_radius_m=lim.safe_radius_m,
+            min_turn_radius_m=lim.min_turn_radius_m,
+            rate_hz=1.0 / dt_s,
+            altitude_m=altitude_m,
+            separation_band_m=separation_band_m,
+        )
     gp = guidance or GuidanceParams(
         airspeed_m_s=lim.airspeed_m_s, kappa_max_per_m=lim.kappa_max_per_m
     )
     dp = DubinsParams(lim.airspeed_m_s, lim.kappa_max_per_m)
+    own_down = -float(altitude_m)
     yaw0 = planner.legs[0].yaw_start_rad
     state = DubinsState(waypoints[0].north_m, waypoints[0].east_m, yaw0, 0.0)
     every = max(1, int(round(config.replan_period_s / dt_s)))
     n_steps = int(round(duration_s / dt_s))
     t_hist, own_hist, course_hist = [], [], []
-    intr_hist: dict[int, list] = {}
+    intr_hist: dict[int, list] = {}  # sensed (n, e) per step
+    truth_hist: dict[int, tuple[str, list]] = {}  # (callsign, [(pos, vel) per step])
     replan_ms, flags = [], {}
     infeasible = optimised = 0
     table = None
@@ -151,7 +180,12 @@ def run_closed_loop(
         if k > stop_at:
             break
         now = k * dt_s
-        present = traffic.states_at(now)
+        truth = traffic.truth_at(now)
+        present = [
+            (icao, pos[:2], vel[:2])
+            for icao, _, pos, vel in truth
+            if abs(float(pos[2]) - own_down) <= separation_band_m
+        ]
         t_hist.append(now)
         own_hist.append(state.position_m)
         course_hist.append(state.course_rad)
@@ -160,6 +194,12 @@ def run_closed_loop(
         for hist in intr_hist.values():
             if len(hist) < len(t_hist):
                 hist.append(None)
+        for icao, callsign, pos, vel in truth:
+            rows = truth_hist.setdefault(icao, (callsign, [None] * (len(t_hist) - 1)))[1]
+            rows.append((pos, vel))
+        for _, rows in truth_hist.values():
+            if len(rows) < len(t_hist):
+                rows.append(None)
         if k % every == 0 and not complete:
             v = lim.airspeed_m_s * np.array([np.cos(state.course_rad), np.sin(state.course_rad)])
             own = VehicleState(now, state.north_m, state.east_m, 0.0, float(v[0]), float(v[1]))
@@ -188,60 +228,56 @@ def run_closed_loop(
     t = np.array(t_hist)
     own = np.array(own_hist)
     course = np.array(course_hist)
-    intr = {
-        i: np.array([p if p is not None else (np.nan, np.nan) for p in h], dtype=float)
-        for i, h in intr_hist.items()
+    n = len(t)
+    traj = Trajectory(
+        t_s=t,
+        own_ned_m=np.column_stack([own, np.full(n, own_down)]),
+        own_vel_ned_m_s=lim.airspeed_m_s
+        * np.column_stack([np.cos(course), np.sin(course), np.zeros(n)]),
+        course_rad=course,
+        airspeed_m_s=np.full(n, lim.airspeed_m_s),
+        intruders={
+            icao: IntruderTruth(
+                callsign,
+                _stack([r and r[0] for r in rows], 3),
+                _stack([r and r[1] for r in rows], 3),
+            )
+            for icao, (callsign, rows) in truth_hist.items()
+        },
+    )
+    log = truth_log(header, traj)
+    replan_stats = {
+        "replans": len(replan_ms),
+        "infeasible_replans": infeasible,
+        "replan_ms": replan_ms,
     }
-    m = _metrics(waypoints, zs, lim.safe_radius_m, t, own, course, intr, lim.airspeed_m_s, dt_s)
+    summary = score(log, replan_stats=replan_stats)
+    miss, yaw_err = waypoint_passes(t, own, course, waypoints, summary["waypoint_reached_s"])
     return ClosedLoopResult(
         t_s=t,
         own_m=own,
         course_rad=course,
-        intruders_m=intr,
+        intruders_m={i: _stack(h, 2) for i, h in intr_hist.items()},
         replan_ms=np.array(replan_ms),
         replans=len(replan_ms),
         optimised=optimised,
         infeasible_replans=infeasible,
         flags=flags,
-        min_separation_m=m[0],
-        losses_of_separation=m[1],
-        min_zone_distance_m=m[2],
-        nfz_incursions=m[3],
-        waypoint_reached=m[4],
-        waypoint_yaw_error_deg=m[5],
-        waypoint_miss_m=m[6],
-        max_flown_curvature_per_m=m[7],
+        trajectory=traj,
+        truth=log,
+        summary=summary,
+        waypoint_yaw_error_deg=yaw_err,
+        waypoint_miss_m=miss,
         max_cross_track_m=xtrack,
-        mission_complete=complete,
-        flown_length_m=float(np.sum(np.hypot(*np.diff(own, axis=0).T))),
     )
 
 
-@dataclass(frozen=True)
-class _InBand:
-    """A scenario intruder seen only while within the vertical band about our altitude."""
-
-    spec: object
-    own_down_m: float
-    band_m: float
-
-    @property
-    def icao(self) -> int:
-        return int(self.spec.icao)
-
-    def state_at(self, t_s: float):
-        st = self.spec.state_at(t_s)
-        if st is None or abs(float(st[0][2]) - self.own_down_m) > self.band_m:
-            return None
-        return st
-
-
 def run_scenario(scenario: object, *, use_vo: bool = True, seed: int = 0, **kw) -> ClosedLoopResult:
-    """Closed loop from a ``mission.scenario.Scenario`` (duck-typed: aircraft, mission,
-    no_fly_zones, traffic, sensing.range_m, duration_s, altitude_m, separation_band_m).
+    """Closed loop from a ``mission.scenario.Scenario``, scored under the truth-log header the
+    SITL writes for it (``header_from_scenario``).
 
-    The loop is planar at the scenario altitude: an intruder exists for the planner and for
-    the separation figures only while its altitude is within ``separation_band_m`` of ours."""
+    The loop is planar at the scenario altitude: an intruder exists for the planner only while
+    its altitude is within ``separation_band_m`` of ours; scoring applies the same band."""
     from companion.planning.problem import PlanningLimits
 
     ac = scenario.aircraft
@@ -257,16 +293,25 @@ def run_scenario(scenario: object, *, use_vo: bool = True, seed: int = 0, **kw) 
             w.north_m,
             w.east_m,
             None if w.yaw_deg is None else float(np.radians(w.yaw_deg)),
-            float(getattr(w, "acceptance_radius_m", 50.0)),
+            float(w.acceptance_radius_m),
         )
         for w in scenario.mission
     ]
     kw.setdefault("duration_s", float(scenario.duration_s))
+    dt_s = float(kw.pop("dt_s", 0.02))
     config = kw.pop("config", None) or PlannerConfig(limits=limits)
-    own_down = -float(getattr(scenario, "altitude_m", 0.0))
-    band = float(getattr(scenario, "separation_band_m", 30.0))
-    traffic = TrafficModel.of(_InBand(t, own_down, band) for t in scenario.traffic)
-    return run_closed_loop(wps, traffic, scenario.no_fly_zones, config, seed=seed, **kw)
+    return run_closed_loop(
+        wps,
+        scenario.traffic,
+        scenario.no_fly_zones,
+        config,
+        seed=seed,
+        dt_s=dt_s,
+        altitude_m=float(scenario.altitude_m),
+        separation_band_m=float(scenario.separation_band_m),
+        header=header_from_scenario(scenario, 1.0 / dt_s),
+        **kw,
+    )
 
 
 def wall_clock() -> float:

@@ -1,8 +1,10 @@
 """Fixed encounter geometries for the kinematic closed loop (tests and ``swerve bench planner``).
 
 Inputs: a name from :data:`NAMES`. Output: an :class:`Encounter` (waypoints, no-fly zones,
-in-code constant-velocity intruders, duration). Pure and fixed: the crowded geometry comes from
-a seeded generator, so it is the same every time. Aircraft: the test aircraft of
+in-code constant-velocity intruders, duration). Pure and fixed: the crowded geometries come
+from a seeded generator, so they are the same every time. The names start with
+``synthetic-``: these are not the built-in YAML scenarios (``mission/scenarios``), whose
+geometry differs (``run_scenario`` flies those). Aircraft: the test aircraft of
 ``PlanningLimits()`` (23 m/s, 100 m minimum turn radius, R_safe 50 m, R_view 1500 m).
 
 Conflicts are designed, not random: each intruder is placed so that, if nobody manoeuvred, it
@@ -66,7 +68,7 @@ def _crowded(n: int, seed: int) -> tuple[Intruder, ...]:
 
 def encounter(name: str) -> Encounter:
     """One of :data:`NAMES` (ValueError otherwise)."""
-    if name == "head-on":
+    if name == "synthetic-head-on":
         return Encounter(
             name,
             _north_leg(),
@@ -74,7 +76,7 @@ def encounter(name: str) -> Encounter:
             (collision_intruder(1, (1000, 0), 1000 / V, np.pi, 25.0),),
             110.0,
         )
-    if name == "crossing":
+    if name == "synthetic-crossing":
         return Encounter(
             name,
             _north_leg(),
@@ -82,15 +84,15 @@ def encounter(name: str) -> Encounter:
             (collision_intruder(2, (1000, 0), 1000 / V, -np.pi / 2, 25.0),),
             110.0,
         )
-    if name == "overtaking":  # we overtake a slower aircraft flying our leg
+    if name == "synthetic-overtaking":  # we overtake a slower aircraft flying our leg
         return Encounter(
             name, _north_leg(), (), (collision_intruder(3, (1100, 0), 1100 / V, 0.0, 12.0),), 110.0
         )
-    if name == "overtaken":  # a faster aircraft comes up from behind
+    if name == "synthetic-overtaken":  # a faster aircraft comes up from behind
         return Encounter(
             name, _north_leg(), (), (collision_intruder(4, (1100, 0), 1100 / V, 0.0, 40.0),), 110.0
         )
-    if name == "zones":
+    if name == "synthetic-zones":
         zones = (
             ("circle", 600.0, 40.0, 150.0),
             ("polygon", [(1100, -200), (1300, -200), (1300, 100), (1100, 100)]),
@@ -102,7 +104,7 @@ def encounter(name: str) -> Encounter:
             (collision_intruder(5, (1500, 0), 1500 / V, np.pi, 25.0),),
             120.0,
         )
-    if name == "crowded":
+    if name == "synthetic-crowded-12":
         wps = (
             Waypoint(0.0, 0.0, 0.0),
             Waypoint(1500.0, 0.0, 0.0),
@@ -110,7 +112,7 @@ def encounter(name: str) -> Encounter:
         )
         zones = (("circle", 800.0, 450.0, 150.0), ("circle", 2000.0, -300.0, 200.0))
         return Encounter(name, wps, zones, _crowded(12, 11), 180.0)
-    if name == "crowded-20":  # the timing case: 20 intruders, 5 zones
+    if name == "synthetic-crowded-20":  # the timing case: 20 intruders, 5 zones
         wps = (
             Waypoint(0.0, 0.0, 0.0),
             Waypoint(1500.0, 0.0, 0.0),
@@ -127,4 +129,12 @@ def encounter(name: str) -> Encounter:
     raise ValueError(f"encounter: unknown name {name!r}; known: {', '.join(NAMES)}")
 
 
-NAMES = ("head-on", "crossing", "overtaking", "overtaken", "zones", "crowded", "crowded-20")
+NAMES = (
+    "synthetic-head-on",
+    "synthetic-crossing",
+    "synthetic-overtaking",
+    "synthetic-overtaken",
+    "synthetic-zones",
+    "synthetic-crowded-12",
+    "synthetic-crowded-20",
+)

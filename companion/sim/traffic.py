@@ -1,9 +1,11 @@
 """Traffic for the kinematic closed loop: constant-velocity intruders.
 
-Input: intruder definitions, either in code (:class:`Intruder`) or scenario ``TrafficSpec``
-objects (anything with ``icao`` and ``state_at(t_s) -> (pos_ned (3,), vel_ned (3,)) | None``).
-Output: ``states_at(t_s) -> list[(icao, pos_ne (2,), vel_ne (2,))]`` for the intruders present
-at that time. Pure (intruders are immutable and their motion is a function of time).
+Input: intruder definitions, either in code (:class:`Intruder`, flying level at down 0) or
+scenario ``TrafficSpec`` objects (anything with ``icao``, optionally ``callsign``, and
+``state_at(t_s) -> (pos_ned (3,), vel_ned (3,)) | None``). Output: ``truth_at(t_s) ->
+list[(icao, callsign, pos_ned (3,), vel_ned (3,))]`` and its horizontal part ``states_at(t_s)
+-> list[(icao, pos_ne (2,), vel_ne (2,))]`` for the intruders present at that time, in the
+order given. Pure (intruders are immutable and their motion is a function of time).
 """
 
 from __future__ import annotations
@@ -43,7 +45,8 @@ class TrafficModel:
     def of(intruders: Iterable[object]) -> TrafficModel:
         return TrafficModel(tuple(intruders))
 
-    def states_at(self, t_s: float) -> list[tuple[int, np.ndarray, np.ndarray]]:
+    def truth_at(self, t_s: float) -> list[tuple[int, str, np.ndarray, np.ndarray]]:
+        """(icao, callsign, pos_ned (3,), vel_ned (3,)) of each intruder present at ``t_s``."""
         out = []
         for k, intr in enumerate(self.intruders):
             st = intr.state_at(t_s)
@@ -53,8 +56,13 @@ class TrafficModel:
             out.append(
                 (
                     int(getattr(intr, "icao", k)),
-                    np.asarray(pos, float)[:2],
-                    np.asarray(vel, float)[:2],
+                    str(getattr(intr, "callsign", "")),
+                    np.asarray(pos, float)[:3],
+                    np.asarray(vel, float)[:3],
                 )
             )
         return out
+
+    def states_at(self, t_s: float) -> list[tuple[int, np.ndarray, np.ndarray]]:
+        """(icao, pos_ne (2,), vel_ne (2,)) of each intruder present at ``t_s``."""
+        return [(icao, pos[:2], vel[:2]) for icao, _, pos, vel in self.truth_at(t_s)]

@@ -10,14 +10,23 @@ from mission.scenario import load_builtin
 
 
 def test_builtin_scenario_runs_and_ignores_traffic_outside_the_vertical_band():
+    # crowded's HIGH1 crosses leg 1 80 m above us around t = 30 s
     sc = load_builtin("crowded")
-    r = run_scenario(sc, use_vo=True, duration_s=20.0)
-    above = [t.icao for t in sc.traffic if t.callsign == "HIGH1"]
-    assert above and above[0] not in r.intruders_m  # 80 m above: outside the 30 m band
-    assert r.replans == 201 and r.losses_of_separation == 0
+    r = run_scenario(sc, use_vo=True, duration_s=35.0)
+    high = [t.icao for t in sc.traffic if t.callsign == "HIGH1"]
+    assert high and high[0] not in r.intruders_m  # outside the 30 m band: never sensed
+    truth = r.truth.intruders[high[0]]  # but in the truth log, at its own altitude
+    own = r.truth.own_ned[truth.sample_index]
+    assert np.allclose(own[:, 2], -sc.altitude_m)
+    assert np.all(np.abs(truth.ned_m[:, 2] - own[:, 2]) > sc.separation_band_m)
+    horizontal = np.hypot(*(truth.ned_m[:, :2] - own[:, :2]).T)
+    assert horizontal.min() < sc.aircraft.safe_radius_m  # overflown, and scoring agrees:
+    assert r.replans == 351 and r.losses_of_separation == 0
+    assert r.min_separation_m is None or r.min_separation_m > sc.aircraft.safe_radius_m
     assert np.allclose(r.own_m[0], [sc.mission[0].north_m, sc.mission[0].east_m])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [1, 2])
 def test_crowded_builtin_completes_safely_and_without_wandering(seed):
     # seeds 1 and 2 once flew off: best-effort steps in conflicts grew the current curve to
