@@ -39,7 +39,7 @@ from collections.abc import Callable
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from fdm.autopilot import GUIDED, LOITER, RTL, Autopilot
+from fdm.autopilot import AUTO, GUIDED, LOITER, RTL, Autopilot
 from fdm.params import ParamStore
 from fdm.telemetry import DATA_STREAM_GROUPS, StreamScheduler, TelemetryEncoder
 from mission.conventions import (
@@ -458,7 +458,7 @@ class CommandHandler:
         return ACCEPTED, []
 
     def _do_change_speed(self, cmd: _Cmd, now_s: float):
-        if self.ap.mode not in (GUIDED, 10):
+        if self.ap.mode not in (GUIDED, AUTO):
             return FAILED, []
         if not _finite(cmd.p2) or cmd.p2 <= 0:
             return DENIED, []
