@@ -9,8 +9,9 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from fdm.aircraft import AircraftState
-from fdm.autopilot import AUTO, CIRCLE, GUIDED, LOITER, MANUAL, RTL, Autopilot
-from fdm.navigation import Manual, Navigator, NavParams
+from fdm.autopilot import AUTO, CIRCLE, GUIDED, LOITER, MANUAL, RTL, Autopilot, GuidedTarget, Slew
+from fdm.mission_runner import Target
+from fdm.navigation import Loiter, Manual, Navigator, NavParams
 from fdm.params import ParamStore
 from mission.frames import GeoOrigin, ned_to_geodetic
 from mission.items import MissionItem
@@ -290,3 +291,27 @@ def test_loiter_time_turns_and_change_speed_items():
     # two counter-clockwise turns of r = 100 m at 27 m/s take at least 2 * 2 pi r / v
     assert times[3] - times[2] >= 2 * 2 * math.pi * 100 / 27.0
     assert times[2] >= 30.0
+
+
+def test_guided_target_slews_step_with_sim_time_and_end_at_their_goal():
+    slew = Slew(20.0, 26.0, 2.0)
+    assert slew.step(5.0).value == 20.0  # first step: no time has passed yet
+    assert slew.step(5.0).step(6.0).value == 22.0
+    assert slew.step(5.0).step(10.0).value == 26.0  # never beyond the goal
+    g = GuidedTarget(Target(0.0, 0.0, 100.0), altitude=Slew(100.0, 103.0, 1.0, 0.0))
+    g = g.stepped(2.0)
+    assert g.point.altitude_m == 102.0 and g.altitude is not None and g.step_t_s == 2.0
+    g = g.stepped(5.0)
+    assert g.point.altitude_m == 103.0 and g.altitude is None  # reached: the slew ends
+
+
+def test_entering_guided_replaces_the_whole_guided_target():
+    ap, plane, _ = make(mode=GUIDED)
+    ap.update(plane.state())
+    ap.guided_speed(26.0, 1.0)
+    ap.guided_heading(math.radians(90.0), math.inf)
+    ap.set_mode(LOITER)
+    ap.set_mode(GUIDED)
+    demand = ap.update(plane.state())
+    assert isinstance(demand, Loiter)  # no heading left over
+    assert demand.airspeed_m_s == ap.cruise_airspeed_m_s()  # nor the airspeed demand
