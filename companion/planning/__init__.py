@@ -1,4 +1,5 @@
-"""The planning core: NURBS geometry, LSHADE-COP, and (later) the online replanner.
+"""The planning core: NURBS geometry, LSHADE-COP and the online replanner (``planner``, made of
+``progress``, ``traffic`` and ``acceptance``).
 
 Public API (kept stable): ``from companion.planning import NurbsCurve, lshade_cop``.
 Names resolve lazily so that importing one part does not pull in the others.

@@ -4,14 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from companion.planning.acceptance import (
-    Action,
-    Candidate,
-    Optimised,
-    Rules,
-    decide,
-    previous_holds,
-)
+from companion.planning import acceptance
+from companion.planning.acceptance import Action, Candidate, Optimised, Rules, decide
 
 OK = Candidate(cost=100.0, violation=0.0, dim=6)  # a feasible previous curve
 SLIGHT = Candidate(cost=100.0, violation=0.4, dim=6)  # within keep_tolerance 0.5
@@ -24,8 +18,8 @@ def test_validated_when_the_previous_curve_holds_and_no_improvement_is_due():
     for prev in (OK, SLIGHT):
         d = decide(prev, Candidate(1.0, 0.0, 6), None, Rules())
         assert d.action is Action.VALIDATED and d.flags == frozenset() and not d.changes_curve
-        assert previous_holds(prev, Rules())
-    assert not previous_holds(OK, DUE) and not previous_holds(BAD, Rules())
+        assert acceptance.previous_holds(prev, Rules())
+    assert not acceptance.previous_holds(OK, DUE) and not acceptance.previous_holds(BAD, Rules())
     # the tolerance is inclusive
     assert decide(Candidate(1.0, 0.5), None, None, Rules()).action is Action.VALIDATED
 
