@@ -1,10 +1,12 @@
-# Two commands do all the set-up: `make demo` and `make test`.
+# Two commands do all the set-up: `make demo` and `make test`. `make check` is the quick tier
+# for the inner loop: lint and every test but the `flight` and `slow` ones (under 2 minutes);
+# `make test` is the whole suite, as CI runs it.
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test check lint bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -21,6 +23,9 @@ demo: $(STAMP)
 
 test: $(STAMP) lint
 	$(BIN)/python -m pytest -q
+
+check: $(STAMP) lint
+	$(BIN)/python -m pytest -q -m "not flight and not slow"
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
