@@ -47,9 +47,8 @@ violations when any sample violates, else the largest (negative) margin:
      with a full turn, half as long again. Not in the paper. Without it a conflict that no
      candidate can clear (the fixed tangent at the cut already points into the VO) let
      best-effort steps use far-flung control points as levers on the near curve, and the
-     accepted curves grew by kilometres per second (a 20 km loop on a 600 m leg in a crowded
-     closed loop). The weight keeps a real conflict dominant: 100 m too long counts as 10 m
-     of VO violation.
+     accepted curves grew by kilometres per second. The weight keeps a real conflict dominant:
+     100 m too long counts as 10 m of VO violation.
   R = safe_radius + vo_margin, or 0.9 x the current distance for an intruder already closer
   than that (best effort: then only "do not close in further" is asked).
 Samples: ``samples_per_span`` per non-empty knot span (default 32), uniform in s, for the

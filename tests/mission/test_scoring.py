@@ -8,8 +8,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mission.scoring import SUMMARY_KEYS, flown_curvature, score, summary_ok
+from mission.scoring import SUMMARY_KEYS, flown_curvature, score, summary_ok, zone_episodes
 from mission.truth import TruthLogWriter, read_truth_log
+from mission.zones import CircleZone, PolygonZone
 
 RATE_HZ = 10.0
 ZERO_ATT = {"vd_m_s": 0.0, "roll_rad": 0.0, "pitch_rad": 0.0, "yaw_rad": 0.0, "airspeed_m_s": 23.0}
@@ -143,6 +144,21 @@ def test_circle_incursions_counted_per_episode(tmp_path):
     back = np.column_stack([np.where(t < 50, 20 * t, 2000 - 20 * t), np.zeros_like(t)])
     s = score(make_log(tmp_path, t, back, zones=[circle, far], name="back"))
     assert s["nfz_incursions"] == 2
+
+
+def test_zone_episodes_between_sparse_samples_and_on_the_boundary():
+    """Every sample outside, yet two passes through the circle between samples: 2 episodes;
+    one sample inside joined by the segments on either side: 1; along an edge: 0."""
+    circle = CircleZone(0.0, 0.0, 50.0)
+    zig = np.array([[-100.0, -10.0], [100.0, 10.0], [100.0, 80.0], [-100.0, 20.0]])
+    assert not circle.contains(zig).any()
+    assert zone_episodes(zig, circle) == 2
+    assert zone_episodes(np.array([[-100.0, 0.0], [0.0, 0.0], [100.0, 0.0]]), circle) == 1
+    square = PolygonZone(tuple(map(tuple, SQUARE["polygon"])))
+    along = np.array([[1000.0, 50.0], [1000.0, 350.0], [1300.0, 350.0]])  # edge, then outside
+    assert zone_episodes(along, square) == 0
+    assert zone_episodes(np.zeros((0, 2)), square) == 0
+    assert zone_episodes(np.array([[1100.0, 200.0]]), square) == 1
 
 
 def test_waypoints_in_order(tmp_path):
