@@ -243,6 +243,7 @@ def test_traffic_from_another_vehicle_is_ignored(vehicle_factory, connect):
         mavlink.MAVLink_heartbeat_message(1, 3, 0, 0, 4, 3),
     ]
     stop = threading.Event()
+    primed = threading.Event()  # junk already queued on our socket when the transfer starts
     sent = [0]
 
     def flood():
@@ -251,10 +252,13 @@ def test_traffic_from_another_vehicle_is_ignored(vehicle_factory, connect):
                 for msg in junk:
                     sock.sendto(msg.pack(impostor), ("127.0.0.1", gcs_port))
                     sent[0] += 1
+                if sent[0] > 20:
+                    primed.set()
                 time.sleep(0.002)
 
     thread = threading.Thread(target=flood, daemon=True)
     thread.start()
+    assert primed.wait(10.0)  # the flood overlaps the transfer however the threads are scheduled
     try:
         mission = waypoints(50)
         transfer.upload(mission)
