@@ -264,7 +264,7 @@ class ZoneSet:
     (..., 2) and evaluate all of them against every zone in one numpy pass per zone.
     """
 
-    zones: tuple[Zone, ...] = ()
+    zones: tuple[Zone, ...] = ()  # stored circles first, then polygons, each in the given order
     # derived once: (C, 3) circles, (V, 2) polygon vertices, (Z, 3) bounding discs
     # (north, east, radius; circles first, then polygons)
     circles: np.ndarray = field(init=False, repr=False, compare=False)
