@@ -103,6 +103,7 @@ class Sitl:
         from mission.transfer import MissionServer
 
         self._FlightTarget = FlightTarget
+        self._built = False  # parameter changes act once the controllers and links exist
         self.scenario = scenario
         self.endpoints = endpoints
         self.truth = truth
@@ -181,6 +182,7 @@ class Sitl:
             self.encoder = MavlinkEncoder(self.system_id, mavlink.MAV_COMP_ID_AUTOPILOT1)
         else:
             self.encoder = None
+        self._built = True
         self._control_step()  # first demand and first telemetry at t = 0
 
     # ------------------------------------------------------------------ parameters
@@ -207,7 +209,7 @@ class Sitl:
         )
 
     def _param_changed(self, name: str, value: float) -> None:
-        if not hasattr(self, "controller"):
+        if not self._built:
             return  # start-up overrides, applied when the controllers are built
         try:
             self._apply_flight_params()
