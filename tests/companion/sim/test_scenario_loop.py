@@ -7,8 +7,21 @@ import pytest
 
 from companion.sim.kinematic import run_scenario
 from mission.scenario import load_builtin
+from mission.truth import header_from_scenario
 
 
+def test_builtin_scenario_is_flown_at_its_altitude_and_scored_under_the_sitl_header():
+    sc = load_builtin("head-on")
+    r = run_scenario(sc, use_vo=True, duration_s=2.0)
+    assert r.truth.header == header_from_scenario(sc, 50.0)  # dt_s 0.02
+    assert np.all(r.truth.own_ned[:, 2] == -sc.altitude_m)
+    head = sc.traffic[0]
+    assert head.icao in r.intruders_m and head.icao in r.truth.intruders  # same altitude
+    np.testing.assert_allclose(r.truth.intruders[head.icao].ned_m[0], head.state_at(0.0)[0])
+    assert r.replans == 21 and r.summary["scenario"] == "head-on"
+
+
+@pytest.mark.slow
 def test_builtin_scenario_runs_and_ignores_traffic_outside_the_vertical_band():
     # crowded's HIGH1 crosses leg 1 80 m above us around t = 30 s
     sc = load_builtin("crowded")
