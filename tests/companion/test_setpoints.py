@@ -33,25 +33,8 @@ def arc(radius=300.0):
 
 
 def state(n=0.0, e=0.0, t=0.0):
-    return VehicleState(
-        time_s=t,
-        north_m=n,
-        east_m=e,
-        down_m=-120.0,
-        vn_m_s=23.0,
-        ve_m_s=0.0,
-        vd_m_s=0.0,
-        roll_rad=0.0,
-        pitch_rad=0.0,
-        yaw_rad=0.0,
-        airspeed_m_s=23.0,
-        lat_deg=0.0,
-        lon_deg=0.0,
-        alt_amsl_m=970.0,
-        relative_alt_m=120.0,
-        origin=ORIGIN,
-        origin_source="scenario",
-    )
+    """Flying north at 23 m/s, 120 m above the origin."""
+    return VehicleState(t, n, e, -120.0, 23.0, 0.0, yaw_rad=0.0, airspeed_m_s=23.0, origin=ORIGIN)
 
 
 def test_field_course_on_a_straight_path_and_converging_when_off_it():
