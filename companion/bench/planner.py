@@ -14,7 +14,7 @@ Two parts, all in one run:
    23 s ahead, the others cross it 23-70 s ahead, every other one on a collision course) and 0
    or 5 no-fly zones beside the path. Many of these are already feasible at Delta-chi = 0
    (VO^tau only sees about 25 s ahead). (b) Recorded: the problems the planner actually had to
-   solve in the VO-on closed loops below (head-on, crossing, overtaking, crowded, crowded-20),
+   solve in the VO-on closed loops below (every ``synthetic-*`` encounter run with VO on),
    the first ``RECORDED_PER_RUN`` replans whose current curve had become infeasible (at least
    2 s apart): the moments a conflict is detected. Per situation:
    - online: the replanner's optimisation exactly as ``Planner.step`` runs it (population 20,
@@ -34,11 +34,12 @@ Two parts, all in one run:
    situations the online run solved of t_scipy / t_online (a censored t_scipy = the cap counts
    as reached at the cap: a lower bound).
 2. Kinematic closed loops (``companion.sim.scenarios``; run first, they also record (b)):
-   head-on, crossing, overtaking and crowded (12 intruders, 2 zones), each with VO on and off,
-   and ``crowded-20`` (20 intruders, 5 zones) with VO on; planner clock = perf_counter (the
-   deadline is live). ``replan_ms_p50`` and ``replan_ms_p99`` are over every replan of the
-   crowded-20 run (the 20 intruders / 5 zones acceptance case); per-run figures and safety
-   outcomes are reported beside them.
+   ``synthetic-head-on``, ``-crossing``, ``-overtaking`` and ``-crowded-12`` (12 intruders,
+   2 zones), each with VO on and off, and ``synthetic-crowded-20`` (20 intruders, 5 zones) with
+   VO on; planner clock = perf_counter (the deadline is live). ``replan_ms_p50`` and
+   ``replan_ms_p99`` are over every replan of the synthetic-crowded-20 run (the 20 intruders /
+   5 zones acceptance case); per-run figures and safety outcomes, scored by
+   ``mission.scoring`` as every flight is, are reported beside them.
 """
 
 from __future__ import annotations
