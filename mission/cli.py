@@ -5,7 +5,7 @@ Sub-commands::
     swerve mission upload FILE --connect URL [--type mission|fence|rally|all]
     swerve mission download FILE --connect URL [--type mission|fence|rally|all]
     swerve mission clear --connect URL [--type mission|fence|rally|all]
-    swerve mission convert IN OUT
+    swerve mission convert IN OUT [--mission-only]
 
 Common options: ``--sysid N`` / ``--compid N`` (the vehicle; default: the first vehicle
 HEARTBEAT heard), ``--timeout S`` (how long to wait for that heartbeat, default 10 s),
@@ -98,6 +98,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p = sub.add_parser("convert", help="convert between .plan and .waypoints (by suffix)")
     p.add_argument("input", metavar="IN")
     p.add_argument("output", metavar="OUT")
+    p.add_argument(
+        "--mission-only",
+        action="store_true",
+        help="write the mission items alone: drop the geofence and rally points (says what)",
+    )
 
 
 def _err(text: str) -> None:
@@ -135,7 +140,14 @@ def run(args: argparse.Namespace) -> int:
         if command == "convert":
             from mission.files import convert
 
-            convert(args.input, args.output)
+            plan = convert(args.input, args.output, mission_only=args.mission_only)
+            fence = plan.fence
+            if args.mission_only and (fence or plan.rally):
+                print(
+                    f"--mission-only: dropped the geofence ({len(fence.polygons)} polygons, "
+                    f"{len(fence.circles)} circles) and {len(plan.rally)} rally points",
+                    file=sys.stderr,
+                )
             print(f"wrote {args.output}", file=sys.stderr)
             return 0
         plan = None

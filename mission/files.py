@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +28,7 @@ from mission.conventions import (
     GLOBAL_FRAMES,
 )
 from mission.frames import GeoOrigin, geodetic_to_ned, ned_to_geodetic
-from mission.geofence import deg_to_e7
+from mission.geofence import Geofence, deg_to_e7
 from mission.items import Mission, MissionItem
 from mission.plan import MissionFileError, MissionPlan
 from mission.plan_file import format_plan, parse_plan
@@ -84,7 +85,8 @@ def format_mission_file(path: str | Path, plan: MissionPlan, *, allow_loss: bool
             "",
             "a .waypoints file holds only mission items: this plan also has a geofence "
             f"({len(plan.fence.polygons)} polygons, {len(plan.fence.circles)} circles) and "
-            f"{len(plan.rally)} rally points; write a .plan instead",
+            f"{len(plan.rally)} rally points; write a .plan instead, or drop them with "
+            "`swerve mission convert --mission-only`",
         )
     return format_waypoints(plan.mission)
 
@@ -110,11 +112,21 @@ def write_mission_file(path: str | Path, plan: MissionPlan, *, allow_loss: bool 
         raise MissionFileError(str(p), "", f"cannot write: {exc.strerror or exc}") from exc
 
 
-def convert(in_path: str | Path, out_path: str | Path, *, allow_loss: bool = False) -> MissionPlan:
-    """Read ``in_path`` and write it to ``out_path``, formats by suffix. Returns the plan."""
+def convert(
+    in_path: str | Path,
+    out_path: str | Path,
+    *,
+    allow_loss: bool = False,
+    mission_only: bool = False,
+) -> MissionPlan:
+    """Read ``in_path`` and write it to ``out_path``, formats by suffix. Returns the plan read.
+
+    ``mission_only``: write the mission items alone, without the geofence and rally points
+    (the caller tells the user what was dropped: compare the returned plan's)."""
     _kind(Path(out_path))  # reject a bad output suffix before reading anything
     plan = read_mission_file(in_path)
-    write_mission_file(out_path, plan, allow_loss=allow_loss)
+    written = replace(plan, fence=Geofence(), rally=()) if mission_only else plan
+    write_mission_file(out_path, written, allow_loss=allow_loss)
     return plan
 
 

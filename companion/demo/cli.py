@@ -43,16 +43,34 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _count(n: int, what: str) -> str:
+    return f"{n} {what}" if n == 1 else f"{n} {what}s"
+
+
+def _one_line(description: str) -> str:
+    """The first sentence of a scenario's description, on one line."""
+    text = " ".join(description.split())
+    end = text.find(". ")
+    return text if end < 0 else text[: end + 1]
+
+
 def _list_builtins() -> int:
     from mission.scenario import builtin_names, load_builtin
 
     for name in builtin_names():
         scenario = load_builtin(name)
-        print(
-            f"{name:<16} {len(scenario.mission) - 1} legs, {len(scenario.traffic)} intruders, "
-            f"{len(scenario.no_fly_zones)} zones, {scenario.duration_s:g} s"
+        facts = (
+            f"{_count(len(scenario.mission) - 1, 'leg')}, "
+            f"{_count(len(scenario.traffic), 'intruder')}, "
+            f"{_count(len(scenario.no_fly_zones), 'zone')}, {scenario.duration_s:g} s"
         )
+        print(f"{name:<16} {_one_line(scenario.description) or '(no description)'} [{facts}]")
     return 0
+
+
+def _ms(value: float | None) -> str:
+    """A latency for people: 0.1 ms resolution."""
+    return "n/a" if value is None else f"{value:.1f}"
 
 
 def _resolve(ref: str):
@@ -132,7 +150,7 @@ def run(args: argparse.Namespace) -> int:
         f"{'n/a' if min_sep is None else f'{min_sep:.1f} m'} "
         f"(R_safe {summary['safe_radius_m']:g}), "
         f"LoS {summary['losses_of_separation']}, NFZ {summary['nfz_incursions']}, "
-        f"replan p50/p99 {summary['replan_ms_p50']}/{summary['replan_ms_p99']} ms, "
+        f"replan p50/p99 {_ms(summary['replan_ms_p50'])}/{_ms(summary['replan_ms_p99'])} ms, "
         f"{summary['sim_seconds']:.0f} s sim in {summary['wall_seconds']:.1f} s wall "
         f"({outcome.ended_by}); wrote {paths.summary} and {paths.report}"
     )

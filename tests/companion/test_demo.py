@@ -72,11 +72,24 @@ def _demo(*args, cwd=None):
     )
 
 
-def test_demo_lists_builtins():
+def test_demo_lists_builtins_one_line_each_with_its_description():
+    from mission.scenario import builtin_names, load_builtin
+
     proc = _demo("--list")
     assert proc.returncode == 0
-    for name in ("demo", "head-on", "crowded"):
-        assert name in proc.stdout
+    lines = proc.stdout.splitlines()
+    assert [line.split()[0] for line in lines] == builtin_names()
+    for name, line in zip(builtin_names(), lines, strict=True):
+        first = " ".join(load_builtin(name).description.split()).split(". ")[0]
+        assert first and first in line, name
+    head_on = lines[builtin_names().index("head-on")]
+    assert head_on.endswith("[1 leg, 1 intruder, 0 zones, 200 s]")
+
+
+def test_latencies_are_printed_to_a_tenth_of_a_millisecond():
+    from companion.demo.cli import _ms
+
+    assert _ms(21.091059999999928) == "21.1" and _ms(1.258) == "1.3" and _ms(None) == "n/a"
 
 
 def test_bad_scenario_is_exit_2_naming_the_field(tmp_path):

@@ -183,3 +183,40 @@ def test_plan_with_fence_and_rally_round_trips_through_the_vehicle(vehicle, file
 def _write(path, text):
     path.write_text(text)
     return path
+
+
+def test_convert_a_plan_with_a_fence_to_waypoints_names_the_way_on(files, tmp_path, capsys):
+    from mission.geofence import FenceCircle, Geofence, RallyPoint
+    from mission.plan import MissionPlan
+
+    src = tmp_path / "fenced.plan"
+    mission = files.read_mission_file(_wpl_file(tmp_path)).mission
+    plan = MissionPlan(
+        mission=mission,
+        fence=Geofence(circles=(FenceCircle(-35.362, 149.165, 80.0, inclusion=False),)),
+        rally=(RallyPoint(-35.361, 149.161, 60.0),),
+    )
+    files.write_mission_file(src, plan)
+    dst = tmp_path / "out.waypoints"
+    assert main(["mission", "convert", str(src), str(dst)]) == 2
+    err = capsys.readouterr().err
+    assert "--mission-only" in err and "1 circles" in err and not dst.exists()
+
+    assert main(["mission", "convert", str(src), str(dst), "--mission-only"]) == 0
+    err = capsys.readouterr().err
+    assert "dropped the geofence (0 polygons, 1 circles) and 1 rally points" in err
+    def plain(items):  # the `current` flag is not part of a .plan file
+        return [replace(i, current=0) for i in items]
+
+    assert plain(files.read_mission_file(dst).mission.items) == plain(mission.items)
+
+    again = tmp_path / "again.plan"  # to a .plan too: the mission alone
+    assert main(["mission", "convert", str(src), str(again), "--mission-only"]) == 0
+    back = files.read_mission_file(again)
+    assert not back.fence and back.rally == () and len(back.mission.items) == 4
+
+
+def _wpl_file(tmp_path):
+    path = tmp_path / "m.waypoints"
+    path.write_text(WPL)
+    return path
