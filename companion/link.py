@@ -22,6 +22,14 @@ Behaviour:
 - Bad input: BAD_DATA (bad CRC, garbage) and messages unknown to the dialect are dropped and
   counted (``bad_data``, ``unknown``); messages from other systems are dropped (``foreign``).
 - Every frame sent and every valid frame received goes to the tlog (:mod:`companion.logs`).
+- Signing (``signing``, a :class:`mission.signing.Signing` with a key): every frame we send
+  is signed on link id :data:`COMPANION_LINK_ID`; every frame received is checked before
+  anything else looks at it — unsigned frames (except the message ids the Signing allows
+  unsigned, RADIO_STATUS by default), bad signatures, replays and stale new streams are
+  dropped and counted (``signing_unsigned``, ``signing_bad_signature``, ``signing_replay``,
+  ``signing_stale``; ``signing_ok`` / ``signing_unsigned_allowed`` / ``signing_tx`` for the
+  ones that pass and the ones we sent), in :attr:`Link.counters`. A dropped frame is not
+  logged to the tlog and never reaches the decoder.
 
 Typed values: :meth:`Link.receive` hands the decoded values (:class:`companion.decode.Decoder`)
 of what :meth:`Link.poll` accepted — what the stages past the edge see. The start-up exchanges
@@ -48,6 +56,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from companion import encode
 from companion.commands import ParamRequest
 from companion.decode import Decoded, Decoder, decode_param_value, is_autopilot_heartbeat
+from mission.signing import ACCEPTED as SIGNING_ACCEPTED
 
 __all__ = [
     "DEFAULT_STREAM_RATES_HZ",
@@ -67,6 +76,11 @@ __all__ = [
 ]
 
 COMPANION_COMPONENT = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER  # 191
+
+#: Link id of our signed frames. The companion has one link; 0 is the first channel in the C
+#: library's numbering (ArduPilot uses the channel number). Our stream is told apart from a
+#: ground station's by (sysid, 191).
+COMPANION_LINK_ID = 0
 
 #: Requested stream rates (Hz). HEARTBEAT faster than its usual 1 Hz so that a mode change
 #: by a pilot/GCS is seen within ~0.25 s of vehicle time.
@@ -211,6 +225,7 @@ class Link:
         clock: Callable[[], float] = time.monotonic,
         wall_clock: Callable[[], float] = time.time,
         tlog=None,
+        signing=None,
     ) -> None:
         self.config = config or LinkConfig()
         self._factory = port_factory
@@ -218,6 +233,9 @@ class Link:
         self._wall = wall_clock
         self.tlog = tlog
         self.counters: Counter[str] = Counter()
+        self.signing = signing
+        if signing is not None:
+            signing.counters = self.counters  # its verdicts are link counters
         self.target_system: int | None = None
         self.target_component: int | None = None
         self.connected = False
@@ -268,6 +286,8 @@ class Link:
         """Pack ``msg`` (MAVLink 2, our sysid/compid), write it and log it. False if no port."""
         buf = msg.pack(self._mav)
         self._mav.seq = (self._mav.seq + 1) % 256
+        if self.signing is not None:
+            buf = self.signing.sign(buf, COMPANION_LINK_ID)
         if self.tlog is not None:
             self.tlog.write(buf, self._wall())
         if self._port is None:
@@ -309,6 +329,9 @@ class Link:
         if kind.startswith("UNKNOWN_"):  # a valid frame whose id the dialect does not know
             self.counters["unknown"] += 1
             return False
+        if self.signing is not None:
+            if self.signing.check(msg.get_msgbuf()) not in SIGNING_ACCEPTED:
+                return False
         if self.target_system is None:
             if is_autopilot_heartbeat(msg):
                 self._adopt(msg)

@@ -50,6 +50,7 @@ from pathlib import Path
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 __all__ = [
+    "ACCEPTED",
     "DEFAULT_ALLOW_UNSIGNED",
     "KEY_BYTES",
     "MAVLINK_EPOCH_UNIX_S",
