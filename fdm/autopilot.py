@@ -235,6 +235,10 @@ class Autopilot:
         events, self._events = self._events, []
         return events
 
+    def say(self, text: str, severity: int = _C.MAV_SEVERITY_INFO) -> None:
+        """Queue a STATUSTEXT from outside the autopilot (e.g. a refused SETUP_SIGNING)."""
+        self._text(text, severity)
+
     def _text(self, text: str, severity: int = _C.MAV_SEVERITY_INFO) -> None:
         self._events.append(Event("statustext", self._t_s, severity=severity, text=text))
 

@@ -1,7 +1,8 @@
 """``swerve sitl``: fly a scenario in the SITL harness and serve MAVLink on loopback.
 
 ``swerve sitl [SCENARIO] [--aircraft NAME] [--aircraft-path DIR] [--mavlink URL]...
-[--speedup N] [--truth FILE] [--duration S] [--mode MODE] [--param NAME=VALUE]...``
+[--speedup N] [--truth FILE] [--duration S] [--mode MODE] [--param NAME=VALUE]...
+[--signing-key FILE] [--allow-unsigned LIST]``
 
 SCENARIO is a built-in scenario name (``swerve sitl --list``) or a scenario file; default
 ``demo``. Endpoints default to ``tcpin:127.0.0.1:5760`` and ``udpout:127.0.0.1:14550`` (as
@@ -11,10 +12,16 @@ seconds (default: until SIGINT/SIGTERM). Once the endpoints are open one line go
 
     swerve sitl: ready scenario=demo mavlink=tcpin:127.0.0.1:5760,udpout:127.0.0.1:14550 ...
 
-(with the real port numbers when port 0 was asked for). SIGINT/SIGTERM stop the run cleanly:
-the truth log is complete up to the last sample. Exit codes: 0 done, 1 failed (e.g. a port is
-taken, the model does not trim), 2 bad usage or input (a scenario error names the file and the
-field).
+(with the real port numbers when port 0 was asked for). ``--signing-key FILE`` (64 hex digits
+or a passphrase, :mod:`mission.signing`) signs every frame sent and drops unsigned commands, as
+ArduPilot does once keyed (a key can also be set at run time by SETUP_SIGNING while disarmed).
+``--allow-unsigned LIST`` (comma-separated) names what passes unsigned: message names or ids
+(default RADIO_STATUS,RADIO; a list replaces the default, ``none`` allows nothing) and
+endpoint URLs as given to ``--mavlink`` (that endpoint is ArduPilot's USB channel: anything
+passes on it — e.g. for a MAVSDK ground station, which cannot sign). SIGINT/SIGTERM stop the
+run cleanly: the truth log is complete up to the last sample. Exit codes: 0 done, 1 failed
+(e.g. a port is taken, the model does not trim), 2 bad usage or input (a scenario error names
+the file and the field; a bad key file names the file and the reason).
 """
 
 from __future__ import annotations
@@ -55,6 +62,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="set a parameter at start-up (repeatable)",
     )
     parser.add_argument("--list", action="store_true", help="list built-in scenarios and exit")
+    parser.add_argument(
+        "--signing-key",
+        default=None,
+        metavar="FILE",
+        help="MAVLink 2 signing key file (64 hex digits or a passphrase): sign telemetry, "
+        "drop unsigned commands",
+    )
+    parser.add_argument(
+        "--allow-unsigned",
+        default=None,
+        metavar="LIST",
+        help="with --signing-key: message names/ids and/or --mavlink endpoint URLs that pass "
+        "unsigned (default RADIO_STATUS,RADIO; 'none': nothing)",
+    )
 
 
 def _load(name: str):
@@ -89,13 +110,29 @@ def _parse_params(pairs: list[str]) -> dict[str, float]:
     return out
 
 
-def run(args: argparse.Namespace) -> int:
+def split_allow_unsigned(text: str | None) -> tuple[str | None, list[str]]:
+    """``--allow-unsigned`` -> (the message part for :func:`mission.signing.parse_allow_unsigned`,
+    the endpoint URLs): an item with a ':' is an endpoint. With only endpoints given, the
+    messages keep their default."""
+    if text is None:
+        return None, []
+    items = [item.strip() for item in text.split(",")]
+    urls = [item for item in items if ":" in item]
+    messages = [item for item in items if item and ":" not in item]
+    if urls and not messages:
+        return None, urls
+    return ",".join(messages), urls
+
+
+def run(args: argparse.Namespace) -> int:  # noqa: C901 - linear start-up sequence
     import math
     import signal
+    import time
 
     from fdm.endpoint import EndpointSet, parse_endpoint_url
     from fdm.telemetry import MODE_NUMBERS
     from mission.scenario import ScenarioError, builtin_names
+    from mission.signing import Signing, load_key, parse_allow_unsigned
 
     if args.list:
         print("\n".join(builtin_names()))
@@ -117,7 +154,12 @@ def run(args: argparse.Namespace) -> int:
         mode = MODE_NUMBERS.get(args.mode.upper())
         if mode is None:
             raise ValueError(f"--mode {args.mode!r}: use one of {', '.join(MODE_NUMBERS)}")
-    except ValueError as exc:
+        key = load_key(args.signing_key) if args.signing_key else None
+        allow_messages, open_urls = split_allow_unsigned(args.allow_unsigned)
+        allow = parse_allow_unsigned(allow_messages)
+        for url in open_urls:
+            parse_endpoint_url(url)
+    except ValueError as exc:  # SigningKeyError included: it names the file and the reason
         print(f"swerve sitl: {exc}", file=sys.stderr)
         return 2
 
@@ -139,6 +181,12 @@ def run(args: argparse.Namespace) -> int:
         except OSError as exc:
             print(f"swerve sitl: cannot open endpoint: {exc}", file=sys.stderr)
             return 1
+        try:
+            signing = Signing(key, clock=time.time, allow_unsigned=allow)
+            endpoints.use_signing(signing, open_urls)
+        except ValueError as exc:
+            print(f"swerve sitl: {exc}", file=sys.stderr)
+            return 2
         if args.truth:
             try:
                 truth = TruthLogWriter(args.truth, header_from_scenario(scenario, 10.0))
@@ -182,6 +230,9 @@ def run(args: argparse.Namespace) -> int:
             f"rx={stats.messages} dropped={stats.dropped} garbage_bytes={stats.garbage_bytes}",
             file=sys.stderr,
         )
+        if signing.enabled or signing.counters:
+            counts = " ".join(f"{k}={v}" for k, v in sorted(signing.counters.items()))
+            print(f"swerve sitl: signing {counts or 'idle'}", file=sys.stderr)
         return 0
     finally:
         if sitl is not None:

@@ -14,6 +14,11 @@ needed, out of range), FAILED for valid requests that cannot be carried out now 
 answers, e.g. a GUIDED_CHANGE_* outside GUIDED, a DO_REPOSITION without the change-mode flag
 outside GUIDED, REQUEST_MESSAGE of a message that is not emulated).
 
+SETUP_SIGNING (to us) as ArduPilot's GCS_Signing: refused while armed with STATUSTEXT "ERROR:
+Won't setup signing when armed"; otherwise the key and initial timestamp go to
+``on_setup_signing(key, initial_timestamp)`` (the sim re-keys every endpoint; a key of all zeros
+switches signing off). No ACK, as ArduPilot sends none.
+
 TIMESYNC requests (tc1 = 0) are answered with tc1 = sim time in ns. MAVLink FTP requests get
 NAK UnknownCommand (no file system is emulated).
 
@@ -132,6 +137,8 @@ class CommandHandler:
             "not_for_us": 0,
             "ignored": 0,
             "bad_setpoints": 0,
+            "setup_signing": 0,
+            "setup_signing_refused": 0,
         }
         self._command_handlers: dict[int, Callable[[_Cmd, float], tuple[int, list]]] = {
             _C.MAV_CMD_DO_SET_MODE: self._do_set_mode,
@@ -153,6 +160,7 @@ class CommandHandler:
             _C.MAV_CMD_DO_SET_MISSION_CURRENT: self._set_mission_current,
         }
         self.on_home_changed: Callable[[], None] | None = None
+        self.on_setup_signing: Callable[[bytes, int], None] | None = None
         self._streams: Callable[[], StreamScheduler] | None = None
 
     def _sched(self) -> StreamScheduler:
@@ -210,6 +218,10 @@ class CommandHandler:
             if not self._for_us(msg) or msg.target_network != 0:
                 return []
             return self._ftp_nak(msg)
+        if kind == "SETUP_SIGNING":
+            if self._for_us(msg):
+                self._setup_signing(msg)
+            return []
         if kind == "TIMESYNC":
             if msg.tc1 == 0:  # a request: answer with our (sim) clock, as ArduPilot does
                 return [_C.MAVLink_timesync_message(int(round(now_s * 1e9)), msg.ts1)]
@@ -249,6 +261,16 @@ class CommandHandler:
         name = {ACCEPTED: "accepted", DENIED: "denied", FAILED: "failed"}.get(result, "unsupported")
         self.counters[name] += 1
         return [self._ack(cmd.command, result, msg), *extra]
+
+    def _setup_signing(self, msg) -> None:
+        if self.ap.armed:
+            self.counters["setup_signing_refused"] += 1
+            self.ap.say("ERROR: Won't setup signing when armed", _C.MAV_SEVERITY_ERROR)
+            return
+        key = bytes(int(b) & 0xFF for b in msg.secret_key)[:32].ljust(32, b"\0")
+        self.counters["setup_signing"] += 1
+        if self.on_setup_signing is not None:
+            self.on_setup_signing(key, int(msg.initial_timestamp))
 
     # ------------------------------------------------------------------ modes, arming
 

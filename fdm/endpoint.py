@@ -13,6 +13,16 @@ later (as the C library does), a frame with an unknown message id is skipped who
 datagram that ends mid-frame is a truncated frame. All of these are counted in
 :attr:`FrameStats` and never raise. A TCP client that stops reading gets its output dropped
 once its queue exceeds a bound; the simulation never blocks on a socket.
+
+Signing (:meth:`EndpointSet.use_signing`, one :class:`mission.signing.Signing` shared by every
+endpoint, as ArduPilot shares one key and one stream table across its channels): every frame
+sent is signed with the endpoint's index as link id (ArduPilot uses the channel number); every
+frame received is verified before it is returned — unsigned frames (except the Signing's
+allowed message ids, RADIO_STATUS and RADIO by default), bad signatures, replays and stale new
+streams are dropped and counted in the Signing's counters. An endpoint marked open
+(``open_urls``) is ArduPilot's USB channel 0: it passes unsigned and badly signed frames too
+(counted ``signing_open_link``) while still signing what it sends. With no key (or after an
+all-zero SETUP_SIGNING) everything passes and goes out unsigned.
 """
 
 from __future__ import annotations
@@ -23,6 +33,8 @@ import struct
 from dataclasses import dataclass, field
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from mission.signing import ACCEPTED as SIGNING_ACCEPTED
 
 __all__ = [
     "EndpointSpec",
@@ -255,6 +267,24 @@ def _nonblocking_udp() -> socket.socket:
 class _Endpoint:
     spec: EndpointSpec
     stats: FrameStats
+    signing = None  # a mission.signing.Signing shared by the EndpointSet, or None
+    link_id = 0
+    open_link = False  # passes unsigned frames (ArduPilot's USB channel)
+
+    def _verified(self, link: Link, msgs: list, out: list) -> None:
+        """Append (link, msg) to ``out`` for every msg that passes the signing check."""
+        signing = self.signing
+        for msg in msgs:
+            if signing is not None and (
+                signing.check(msg.get_msgbuf(), open_link=self.open_link) not in SIGNING_ACCEPTED
+            ):
+                continue
+            out.append((link, msg))
+
+    def _outgoing(self, data: bytes) -> bytes:
+        if self.signing is None or not self.signing.enabled:
+            return data
+        return self.signing.sign(data, self.link_id)
 
     def poll(self) -> list[tuple[Link, object]]:  # pragma: no cover - interface
         raise NotImplementedError
@@ -315,8 +345,7 @@ class _UdpEndpoint(_Endpoint):
             except OSError:  # e.g. ICMP port unreachable reported on a later call
                 continue
             link, framer = self._peer(addr)
-            for msg in framer.feed(data, end_of_datagram=True):
-                out.append((link, msg))
+            self._verified(link, framer.feed(data, end_of_datagram=True), out)
         return out
 
     def broadcast(self, data: bytes) -> None:
@@ -328,7 +357,7 @@ class _UdpEndpoint(_Endpoint):
 
     def send_to(self, peer, data: bytes) -> None:
         try:
-            self._sock.sendto(data, peer)
+            self._sock.sendto(self._outgoing(data), peer)
         except OSError:
             self.send_errors += 1
 
@@ -415,8 +444,7 @@ class _TcpEndpoint(_Endpoint):
                 if not data:
                     client.alive = False
                     break
-                for msg in client.framer.feed(data):
-                    out.append((client.link, msg))
+                self._verified(client.link, client.framer.feed(data), out)
             client.flush()
         self._reap()
         return out
@@ -438,6 +466,7 @@ class _TcpEndpoint(_Endpoint):
         client: _TcpClient = peer
         if not client.alive:
             return
+        data = self._outgoing(data)
         if len(client.out) + len(data) > _MAX_TCP_QUEUE_BYTES:
             self.dropped_bytes += len(data)
             return
@@ -465,6 +494,7 @@ class EndpointSet:
     """All of the vehicle's endpoints: poll them together, broadcast telemetry to all."""
 
     endpoints: list = field(default_factory=list)
+    _asked: list = field(default_factory=list)  # the specs as asked (port 0 before binding)
 
     @classmethod
     def open(cls, urls: list[str]) -> EndpointSet:
@@ -477,11 +507,36 @@ class EndpointSet:
             for endpoint in opened:
                 endpoint.close()
             raise
-        return cls(opened)
+        return cls(opened, specs)
 
     @property
     def urls(self) -> list[str]:
         return [endpoint.url for endpoint in self.endpoints]
+
+    def use_signing(self, signing, open_urls=()) -> None:
+        """Sign and verify on every endpoint with ``signing`` (None: off); link id = the
+        endpoint's index. ``open_urls``: endpoints (as given to :meth:`open`, or as opened)
+        that pass unsigned frames. ValueError names a URL that is none of ours."""
+        opened = {}
+        for index, endpoint in enumerate(self.endpoints):
+            opened[endpoint.spec] = index
+            opened.setdefault(self._asked[index] if self._asked else endpoint.spec, index)
+        open_set = set()
+        for url in open_urls:
+            spec = parse_endpoint_url(url)
+            if spec not in opened:
+                raise ValueError(
+                    f"--allow-unsigned {url!r}: not one of the endpoints ({', '.join(self.urls)})"
+                )
+            open_set.add(opened[spec])
+        for index, endpoint in enumerate(self.endpoints):
+            endpoint.signing = signing
+            endpoint.link_id = index
+            endpoint.open_link = index in open_set
+
+    @property
+    def signing(self):
+        return self.endpoints[0].signing if self.endpoints else None
 
     def poll(self) -> list[tuple[Link, object]]:
         out = []

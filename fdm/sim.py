@@ -166,6 +166,7 @@ class Sitl:
             system_id=lambda: self.system_id,
         )
         self.commands.on_home_changed = self._home_changed
+        self.commands.on_setup_signing = self._setup_signing
         self.traffic = TrafficEmitter(scenario.traffic, scenario.sensing, origin, rng=traffic_rng)
         self.truth_period_s = 1.0 / truth_rate_hz
         self._next_truth_s = 0.0
@@ -236,6 +237,16 @@ class Sitl:
         self._broadcast(
             self.telemetry.build("HOME_POSITION", self.state.t_s, self.state, self.autopilot)
         )
+
+    def _setup_signing(self, key: bytes, initial_timestamp: int) -> None:
+        """An accepted SETUP_SIGNING: re-key every endpoint (all zeros: signing off)."""
+        if self.endpoints is None:
+            return
+        if self.endpoints.signing is None:
+            from mission.signing import Signing
+
+            self.endpoints.use_signing(Signing(None, clock=time.time))
+        self.endpoints.signing.rekey(key, initial_timestamp)
 
     # ------------------------------------------------------------------ I/O
 
