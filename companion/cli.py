@@ -22,6 +22,7 @@ COMMANDS: tuple[tuple[str, str], ...] = (
     ("sitl", "fdm.cli"),
     ("fly", "companion.fly.cli"),
     ("mission", "mission.cli"),
+    ("signing", "mission.signing_cli"),
     ("demo", "companion.demo.cli"),
     ("bench", "companion.bench.cli"),
 )

@@ -11,7 +11,10 @@ Common options: ``--sysid N`` / ``--compid N`` (the vehicle; default: the first 
 HEARTBEAT heard), ``--timeout S`` (how long to wait for that heartbeat, default 10 s),
 ``--source-system`` / ``--source-component`` (who we are: default 255 / 190,
 MAV_COMP_ID_MISSIONPLANNER — this tool acts as a ground station, so it uses a GCS identity,
-unlike the companion, which must never use 255).
+unlike the companion, which must never use 255), ``--signing-key FILE`` (sign what we send and
+drop what the vehicle sends unsigned or badly signed; 64 hex digits or a passphrase, see
+:mod:`mission.signing`) with ``--allow-unsigned LIST`` (message names/ids; default
+RADIO_STATUS,RADIO).
 
 ``upload`` sends every part present in FILE (``--type all``, the default) or just one;
 ``download`` fetches the mission (default) or the named part(s) and writes FILE by suffix
@@ -20,7 +23,7 @@ download succeeded. Progress goes to stderr ("uploading mission item 37/500").
 
 Exit codes: 0 done; 1 the vehicle did not answer (no heartbeat, transfer timeout) or rejected
 the transfer (the MAV_MISSION_* result is named); 2 bad usage or a bad file (the file error
-message names file, line or JSON path, and reason).
+message names file, line or JSON path, and reason; a bad key file names the file and reason).
 """
 
 from __future__ import annotations
@@ -86,6 +89,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
             metavar="N",
             help="our component id (default 190, MAV_COMP_ID_MISSIONPLANNER)",
         )
+        add_signing_options(p)
 
     p = sub.add_parser("upload", help="send FILE's mission (+ fence/rally) to the vehicle")
     p.add_argument("file", metavar="FILE", help=".plan or .waypoints file")
@@ -98,6 +102,35 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     p = sub.add_parser("convert", help="convert between .plan and .waypoints (by suffix)")
     p.add_argument("input", metavar="IN")
     p.add_argument("output", metavar="OUT")
+
+
+def add_signing_options(p: argparse.ArgumentParser) -> None:
+    """``--signing-key FILE`` and ``--allow-unsigned LIST`` (shared with ``swerve signing``)."""
+    p.add_argument(
+        "--signing-key",
+        default=None,
+        metavar="FILE",
+        help="MAVLink 2 signing key file (64 hex digits or a passphrase): sign what we send, "
+        "drop unsigned replies",
+    )
+    p.add_argument(
+        "--allow-unsigned",
+        default=None,
+        metavar="LIST",
+        help="with --signing-key: message names/ids accepted unsigned (default "
+        "RADIO_STATUS,RADIO; 'none': nothing)",
+    )
+
+
+def signing_from_args(args: argparse.Namespace):
+    """The :class:`mission.signing.Signing` of ``--signing-key`` (None without one);
+    ValueError (a SigningKeyError for the file) when the options are bad."""
+    from mission.signing import Signing, load_key, parse_allow_unsigned
+
+    allow = parse_allow_unsigned(args.allow_unsigned)
+    if args.signing_key is None:
+        return None
+    return Signing(load_key(args.signing_key), clock=time.time, allow_unsigned=allow)
 
 
 def _err(text: str) -> None:
@@ -176,7 +209,14 @@ def _talk(args: argparse.Namespace, plan: object) -> int:
         _err(f"{args.file}: nothing to upload ({args.type})")
         return 2
     try:
-        conn = open_connection(args.connect, args.source_system, args.source_component)
+        signing = signing_from_args(args)
+    except ValueError as exc:
+        _err(str(exc))
+        return 2
+    try:
+        conn = open_connection(
+            args.connect, args.source_system, args.source_component, signing=signing
+        )
     except Exception as exc:  # pymavlink raises assorted types for bad URLs
         _err(f"cannot open --connect {args.connect!r}: {exc}")
         return 2

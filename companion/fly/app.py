@@ -53,6 +53,18 @@ def _err(text: str) -> None:
     print(f"swerve fly: {text}", file=sys.stderr, flush=True)
 
 
+def _signing(args):
+    """The link's :class:`mission.signing.Signing` from ``--signing-key`` (None without one);
+    ValueError for a bad key file or ``--allow-unsigned`` entry."""
+    from mission.signing import Signing, load_key, parse_allow_unsigned
+
+    allow = parse_allow_unsigned(getattr(args, "allow_unsigned", None))
+    path = getattr(args, "signing_key", None)
+    if path is None:
+        return None
+    return Signing(load_key(path), clock=time.time, allow_unsigned=allow)
+
+
 def fly(args) -> int:  # noqa: C901 - linear start-up sequence
     from companion.fly.replanner import PlannerOptions, build_plan_source
     from companion.fly.runner import FlyConfig, Runner
@@ -103,7 +115,8 @@ def fly(args) -> int:  # noqa: C901 - linear start-up sequence
             replan_period_s=args.replan_period,
         )
         link_config = LinkConfig(sysid=args.sysid)
-    except ValueError as exc:
+        signing = _signing(args)
+    except ValueError as exc:  # mission.signing.SigningKeyError names the file and the reason
         _err(str(exc))
         return 2
 
@@ -149,7 +162,9 @@ def fly(args) -> int:  # noqa: C901 - linear start-up sequence
     runner = None
     try:
         try:
-            link = Link(lambda: open_port(args.connect), config=link_config, tlog=tlog)
+            link = Link(
+                lambda: open_port(args.connect), config=link_config, tlog=tlog, signing=signing
+            )
             link.wait_heartbeat(args.heartbeat_timeout)
         except LinkTimeout as exc:
             _err(f"{exc}; is the autopilot running and is {args.connect!r} the right URL?")

@@ -3,7 +3,8 @@
 Exit codes: 0 the mission was flown and handed back (or the process was asked to stop with
 SIGINT/SIGTERM: logs are flushed and closed first); 1 the flight could not be flown (no
 autopilot heartbeat within ``--heartbeat-timeout``, mission download failed, no planner, the
-hand-back failed); 2 bad usage or input (unreadable mission/scenario file).
+hand-back failed); 2 bad usage or input (unreadable mission/scenario file, a bad
+``--signing-key`` file: the file and the reason are named).
 
 Killing the process never leaves the aircraft flying an unbounded straight line with the default
 setpoint scheme: ArduPlane flies on to the last reposition (at most ``--carrot-distance`` ahead,
@@ -103,6 +104,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="evaluation budget of the offline initial paths (default: the planner's, 30000; "
         "they are computed while the aircraft flies on: ~5-15 s here for 3 legs through 4 "
         "zones, 1 s at 5000)",
+    )
+    a(
+        "--signing-key",
+        default=None,
+        metavar="FILE",
+        help="MAVLink 2 signing key file (64 hex digits or a passphrase, as MAVProxy's "
+        "'signing setup'): sign everything sent, drop unsigned/badly signed input",
+    )
+    a(
+        "--allow-unsigned",
+        default=None,
+        metavar="LIST",
+        help="with --signing-key: message names/ids accepted unsigned, comma-separated "
+        "(default RADIO_STATUS,RADIO; the list replaces it; 'none': nothing)",
     )
     a(
         "--planner-deadline",

@@ -16,6 +16,13 @@ frame. Instead of touching the environment, :func:`use_mavlink2` swaps the conne
 sets ``conn.WIRE_PROTOCOL_VERSION = "2.0"`` — per connection, from the first byte sent (mission
 types other than ``mission`` need the v2 ``mission_type`` extension field).
 :func:`open_connection` does both.
+
+Signing: :func:`use_signing` (or ``open_connection(..., signing=...)``) puts a
+:class:`mission.signing.Signing` on the connection's codec: every frame it sends is signed on
+link id :data:`GCS_LINK_ID`, and every frame it decodes is checked by our verifier (signature
+first, then the stream's timestamp) — pymavlink's own check, which records the timestamp
+before it verifies the signature, is never used. A refused frame becomes BAD_DATA (reason
+``signing: <verdict>``), which everything here skips.
 """
 
 from __future__ import annotations
@@ -30,9 +37,11 @@ from mission.transfer.errors import MissionTransferError
 from mission.transfer.protocol import ClearClient, DownloadClient, TransferTimeouts, UploadClient
 
 __all__ = [
+    "GCS_LINK_ID",
     "MissionTransfer",
     "open_connection",
     "use_mavlink2",
+    "use_signing",
     "wait_vehicle_heartbeat",
     "send_gcs_heartbeat",
     "NoHeartbeat",
@@ -71,14 +80,49 @@ def use_mavlink2(connection: object) -> None:
     connection.WIRE_PROTOCOL_VERSION = "2.0"
 
 
-def open_connection(url: str, source_system: int = 255, source_component: int = 190) -> object:
-    """``mavutil.mavlink_connection(url)`` speaking MAVLink 2 as ``source_system/component``."""
+#: Link id of the frames this tool signs (its one link; 0 is MAVProxy's default too, and the
+#: stream is told apart by our system/component ids).
+GCS_LINK_ID = 0
+
+
+def use_signing(connection: object, signing) -> None:
+    """Sign what ``connection`` sends and verify what it decodes with ``signing`` (a
+    :class:`mission.signing.Signing`), in place; call after :func:`use_mavlink2`."""
+    from mission.signing import ACCEPTED
+
+    mav = connection.mav
+    decode = mav.decode
+
+    def checked_decode(msgbuf):
+        msg = decode(msgbuf)
+        verdict = signing.check(bytes(msgbuf))
+        if verdict not in ACCEPTED:
+            raise mavlink.MAVError(f"signing: {verdict}")
+        return msg
+
+    def signed_send(msg, force_mavlink1: bool = False) -> None:
+        buf = msg.pack(mav, force_mavlink1=force_mavlink1)
+        mav.seq = (mav.seq + 1) % 256
+        mav.file.write(signing.sign(buf, GCS_LINK_ID))
+        mav.total_packets_sent += 1
+
+    mav.decode = checked_decode
+    mav.send = signed_send
+
+
+def open_connection(
+    url: str, source_system: int = 255, source_component: int = 190, signing=None
+) -> object:
+    """``mavutil.mavlink_connection(url)`` speaking MAVLink 2 as ``source_system/component``,
+    signed and verified with ``signing`` when given (:func:`use_signing`)."""
     from pymavlink import mavutil
 
     connection = mavutil.mavlink_connection(
         url, source_system=source_system, source_component=source_component
     )
     use_mavlink2(connection)
+    if signing is not None:
+        use_signing(connection, signing)
     return connection
 
 
