@@ -66,9 +66,7 @@ class NoHeartbeat(MissionTransferError):
 
 def use_mavlink2(connection: object) -> None:
     """Make ``connection`` send and parse MAVLink 2 (ardupilotmega dialect), in place."""
-    if getattr(connection.mav, "WIRE_PROTOCOL_VERSION", None) == "2.0" and isinstance(
-        connection.mav, mavlink.MAVLink
-    ):
+    if isinstance(connection.mav, mavlink.MAVLink):  # already the v2 codec (maybe signing)
         connection.WIRE_PROTOCOL_VERSION = "2.0"
         return
     old = connection.mav
