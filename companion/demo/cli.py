@@ -1,8 +1,13 @@
-"""``swerve demo [SCENARIO] [--out DIR] [--speedup N] [--no-vo] [--list]``.
+"""``swerve demo [SCENARIO] [--out DIR] [--speedup N] [--no-vo] [--list] [--signing-key FILE]
+[--no-signing] [--allow-unsigned LIST]``.
 
 Flies a scenario end to end — ``swerve sitl`` and ``swerve fly`` as separate processes on
 free loopback ports (see :mod:`companion.demo.run`) — then scores the SITL's truth log
 (:mod:`mission.scoring`) into ``DIR/summary.json`` and draws ``DIR/report.png``.
+
+The link between the two is signed (MAVLink 2): with ``--signing-key FILE`` by that key,
+otherwise by a fresh random key written to ``DIR/signing.key`` (mode 0600) for this flight;
+``--no-signing`` flies the link unsigned. ``--allow-unsigned`` goes to both processes.
 
 Exit codes: 0 the mission completed with no loss of separation and no no-fly-zone
 incursion; 1 the flight failed (or was interrupted); 2 bad usage or input (e.g. a scenario
@@ -41,6 +46,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--quiet", action="store_true", help="no progress lines, only the final result"
     )
+    parser.add_argument(
+        "--signing-key",
+        default=None,
+        metavar="FILE",
+        help="sign the link with this key file (default: a temporary key in DIR/signing.key)",
+    )
+    parser.add_argument("--no-signing", action="store_true", help="fly the link unsigned")
+    parser.add_argument(
+        "--allow-unsigned",
+        default=None,
+        metavar="LIST",
+        help="message names/ids both processes accept unsigned (default RADIO_STATUS,RADIO)",
+    )
 
 
 def _list_builtins() -> int:
@@ -68,6 +86,24 @@ def _resolve(ref: str):
     return load_scenario(path), path.resolve()  # raises a ScenarioError naming the file
 
 
+def _signing_key_file(args: argparse.Namespace, out_dir: Path) -> Path | None:
+    """The key file both processes get: ``--signing-key`` (checked here, so a bad one exits
+    2 before anything starts), a fresh one in ``out_dir/signing.key``, or None
+    (``--no-signing``)."""
+    from mission.signing import load_key, new_key, parse_allow_unsigned, write_key_file
+
+    parse_allow_unsigned(args.allow_unsigned)
+    if args.no_signing:
+        if args.signing_key is not None:
+            raise ValueError("--no-signing and --signing-key exclude each other")
+        return None
+    if args.signing_key is not None:
+        load_key(args.signing_key)
+        return Path(args.signing_key).resolve()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    return write_key_file(out_dir / "signing.key", new_key()).resolve()
+
+
 def run(args: argparse.Namespace) -> int:
     if args.list:
         return _list_builtins()
@@ -89,6 +125,11 @@ def run(args: argparse.Namespace) -> int:
     from mission.truth import TruthLogError, read_truth_log
 
     paths = DemoPaths(Path(args.out))
+    try:
+        key_file = _signing_key_file(args, paths.out_dir)
+    except ValueError as exc:  # SigningKeyError names the file and the reason
+        print(f"swerve demo: {exc}", file=sys.stderr)
+        return 2
     say = (lambda line: None) if args.quiet else (lambda line: print(line, file=sys.stderr))
     say(
         f"swerve demo: flying {scenario.name!r} at {args.speedup:g}x "
@@ -102,6 +143,8 @@ def run(args: argparse.Namespace) -> int:
         duration_s=scenario.duration_s,
         use_vo=not args.no_vo,
         progress=say,
+        signing_key=key_file,
+        allow_unsigned=args.allow_unsigned,
     )
     # the flight is over: a further Ctrl-C must not cut the summary and report short
     signal.signal(signal.SIGINT, signal.SIG_IGN)

@@ -205,12 +205,16 @@ def fly_scenario(
     wall_limit_s: float | None = None,
     progress: Callable[[str], None] | None = None,
     poll_s: float = 0.5,
+    signing_key: Path | None = None,
+    allow_unsigned: str | None = None,
 ) -> FlightOutcome:
     """Fly ``scenario_ref`` with a SITL and a companion process; return how it ended.
 
     ``scenario_ref`` is what the SITL is given (built-in name or file); ``scenario_file`` is
     the scenario as a file for the companion (zones, origin). ``KeyboardInterrupt`` during
     the flight stops both processes cleanly and is reported as ``ended_by="interrupted"``.
+    ``signing_key`` (a key file) and ``allow_unsigned`` are passed to both processes as
+    ``--signing-key`` / ``--allow-unsigned``.
     """
     paths.out_dir.mkdir(parents=True, exist_ok=True)
     port = free_udp_port()
@@ -241,6 +245,11 @@ def fly_scenario(
     )
     if not use_vo:
         fly_cmd.append("--no-vo")
+    for cmd in (sitl_cmd, fly_cmd):
+        if signing_key is not None:
+            cmd += ["--signing-key", str(signing_key)]
+        if allow_unsigned is not None:
+            cmd += ["--allow-unsigned", allow_unsigned]
     if wall_limit_s is None:
         wall_limit_s = 30.0 + 2.0 * duration_s / max(speedup, 1e-3)
     t0 = time.monotonic()
