@@ -1,0 +1,67 @@
+"""MAVSDK cannot sign: on a signed ``swerve sitl`` it is connected through an endpoint named in
+``--allow-unsigned`` (ArduPilot's USB-channel exception). There it reads the signed telemetry
+and its commands are obeyed; the SITL's other endpoint still refuses unsigned commands."""
+
+from __future__ import annotations
+
+import asyncio
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+from mission.truth import read_truth_log
+from tests.security.support import Peer, acks, mode_command, write_key
+
+mavsdk = pytest.importorskip("mavsdk")
+from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402
+from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
+from mavsdk.asyncio.plugins.telemetry import TelemetryAsync  # noqa: E402
+from mavsdk.plugins.telemetry import FlightMode  # noqa: E402
+
+_spec = importlib.util.spec_from_file_location(
+    "sitl_proc", Path(__file__).parents[1] / "fdm" / "sitl_proc.py"
+)
+sitl_proc = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(sitl_proc)
+
+pytestmark = pytest.mark.flight
+
+
+async def _rtl(port: int) -> FlightMode:
+    config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+    async with Mavsdk(config) as sdk:
+        await sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
+        system = await sdk.first_autopilot(timeout_s=20.0)
+        assert system is not None, "no autopilot discovered"
+        telemetry, action = TelemetryAsync(system), ActionAsync(system)
+        await action.return_to_launch()
+
+        async def rtl():
+            async for mode in telemetry.subscribe_flight_mode():
+                if mode == FlightMode.RETURN_TO_LAUNCH:
+                    return mode
+
+        return await asyncio.wait_for(rtl(), 20.0)
+
+
+def test_mavsdk_on_an_unsigned_allowed_endpoint(tmp_path):
+    key_file = write_key(tmp_path / "key")
+    port = sitl_proc.free_udp_port()
+    gcs_url = f"udpout:127.0.0.1:{port}"
+    truth = tmp_path / "truth.jsonl"
+    args = ["empty-leg", "--speedup", "5", "--mavlink", gcs_url, "--mavlink", "udpin:127.0.0.1:0"]
+    args += ["--truth", str(truth), "--signing-key", key_file, "--allow-unsigned", gcs_url]
+    with sitl_proc.SitlProcess(*args) as sitl:
+        other = Peer(("127.0.0.1", sitl.port("udpin")))
+        try:
+            other.send(mode_command(12), signed=False)  # the closed endpoint: refused
+            assert acks(other.collect(1.5)) == []
+        finally:
+            other.close()
+        assert asyncio.run(asyncio.wait_for(_rtl(port), 60.0)) == FlightMode.RETURN_TO_LAUNCH
+        assert sitl.stop() == 0
+        err = sitl.stderr()
+    modes = list(read_truth_log(truth).modes)
+    assert modes[-1] == "RTL" and "LOITER" not in modes
+    assert "signing_open_link=" in err and "signing_unsigned=" in err, err
