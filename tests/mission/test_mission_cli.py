@@ -205,6 +205,7 @@ def test_convert_a_plan_with_a_fence_to_waypoints_names_the_way_on(files, tmp_pa
     assert main(["mission", "convert", str(src), str(dst), "--mission-only"]) == 0
     err = capsys.readouterr().err
     assert "dropped the geofence (0 polygons, 1 circles) and 1 rally points" in err
+
     def plain(items):  # the `current` flag is not part of a .plan file
         return [replace(i, current=0) for i in items]
 
