@@ -7,6 +7,7 @@ import hashlib
 import importlib.util
 import os
 import stat
+from pathlib import Path
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
@@ -99,13 +100,15 @@ def test_bad_key_files_name_file_and_reason(tmp_path, content, reason):
     assert exc.value.file == str(path)
 
 
-def test_unreadable_key_file(tmp_path):
-    if os.geteuid() == 0:
-        pytest.skip("root reads any file")
+def test_unreadable_key_file(tmp_path, monkeypatch):
     path = tmp_path / "key"
     path.write_text(KEY.hex())
-    path.chmod(0)
-    with pytest.raises(SigningKeyError, match="cannot read"):
+
+    def denied(self):  # as for a 0000 file read by a non-root user (root reads any file)
+        raise PermissionError(13, "Permission denied", str(self))
+
+    monkeypatch.setattr(Path, "read_bytes", denied)
+    with pytest.raises(SigningKeyError, match="cannot read: Permission denied"):
         load_key(path)
 
 
