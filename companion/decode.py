@@ -17,8 +17,15 @@ type per thing the companion uses —
   1 s (an autopilot reboot), just before that message's state.
 
 :class:`Decoder` is the stateful front: ``decode(msg)`` gives the values one message yields
-(usually one, none for ATTITUDE/VFR_HUD, which only refresh the state) and counts the messages
-it has no value for (``counters``). Values that happen at a moment carry the vehicle time
+(usually one, none for ATTITUDE/VFR_HUD, which only refresh the state). Every message it is
+given is counted exactly once, by type, in one of three counters: ``accepted`` (it yielded a
+value or refreshed the state), ``counters`` (no value: a type the companion does not use, or a
+HEARTBEAT that is not our autopilot's) or ``rejected`` (keyed ``TYPE.reason``: its content is
+unusable and it changed nothing). Rejected are: GLOBAL_POSITION_INT and HOME_POSITION with
+|lat| > 90°, |lon| > 180° or an altitude outside [-1 km, 50 km] (``out_of_range``: a home there
+would become the local origin); ATTITUDE and VFR_HUD with a non-finite number (``nan``: the
+previous attitude and airspeed are kept). ADSB_VEHICLE is judged by the tracker
+(:mod:`companion.tracker`). Values that happen at a moment carry the vehicle time
 (``time_s``: the latest time_boot_ms seen, None before any).
 
 MAVLink units converted here and nowhere else: degE7 -> deg, mm -> m, cdeg -> rad, cm/s -> m/s,
@@ -117,6 +124,8 @@ class TrafficReport:
     ``heading_rad`` is the course over ground clockwise from north; ``hor_speed_m_s``
     the horizontal ground speed; ``ver_speed_up_m_s`` the vertical speed, positive up
     (MAVLink's convention for ADSB_VEHICLE). ``tslc_s`` time since last communication.
+    ``src_system`` / ``src_component``: the MAVLink header of the message that carried it
+    (None when not known), so the tracker can tell two senders of one ICAO address apart.
     """
 
     time_s: float
@@ -134,6 +143,13 @@ class TrafficReport:
     emitter_type: int
     squawk: int
     origin: GeoOrigin | None = None
+    src_system: int | None = None
+    src_component: int | None = None
+
+    @property
+    def source(self) -> tuple[int | None, int | None]:
+        """(system, component) of the sender."""
+        return (self.src_system, self.src_component)
 
     coords_valid = _flag(mavlink.ADSB_FLAGS_VALID_COORDS)
     altitude_valid = _flag(mavlink.ADSB_FLAGS_VALID_ALTITUDE)
@@ -254,6 +270,8 @@ def decode_traffic(msg, time_s: float | None, origin: GeoOrigin | None = None) -
         emitter_type=int(msg.emitter_type),
         squawk=int(msg.squawk),
         origin=origin,
+        src_system=int(msg.get_srcSystem()),
+        src_component=int(msg.get_srcComponent()),
     )
 
 
@@ -385,18 +403,42 @@ Decoded = (
 )
 
 
+def _geodetic_ok(lat_deg: float, lon_deg: float, alt_m: float) -> bool:
+    return abs(lat_deg) <= 90.0 and abs(lon_deg) <= 180.0 and -1000.0 <= alt_m <= 50000.0
+
+
+def _rejection(msg) -> str | None:
+    """Why ``msg`` (of a type the decoder uses) is unusable, or None."""
+    kind = msg.get_type()
+    if kind == "GLOBAL_POSITION_INT":
+        ok = _geodetic_ok(msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3)
+    elif kind == "HOME_POSITION":
+        ok = _geodetic_ok(msg.latitude * 1e-7, msg.longitude * 1e-7, msg.altitude * 1e-3)
+    elif kind == "ATTITUDE":
+        ok = all(math.isfinite(float(v)) for v in (msg.roll, msg.pitch, msg.yaw))
+        return None if ok else "nan"
+    elif kind == "VFR_HUD":
+        return None if math.isfinite(float(msg.airspeed)) else "nan"
+    else:
+        return None
+    return None if ok else "out_of_range"
+
+
 class Decoder:
     """One autopilot's messages -> typed values (see the module docstring).
 
     ``target_system``: the autopilot's system id (HEARTBEATs from other systems or from
     non-autopilots yield no :class:`VehicleMode`). ``assembler``: the state assembler (its origin
-    rule: fixed, or from HOME_POSITION). ``counters``: messages that yielded no value, by type.
+    rule: fixed, or from HOME_POSITION). ``accepted`` (by type), ``counters`` (no value, by
+    type) and ``rejected`` (by ``TYPE.reason``): every message decoded, counted once.
     """
 
     def __init__(self, target_system: int | None, assembler: StateAssembler) -> None:
         self.target_system = target_system
         self.assembler = assembler
+        self.accepted: Counter[str] = Counter()
         self.counters: Counter[str] = Counter()
+        self.rejected: Counter[str] = Counter()
 
     @property
     def origin(self) -> GeoOrigin | None:
@@ -416,8 +458,21 @@ class Decoder:
         return Decoder(self.target_system, self.assembler.reoriented(origin))
 
     def decode(self, msg) -> tuple[Decoded, ...]:
-        """The values ``msg`` yields, in order."""
+        """The values ``msg`` yields, in order (counted: see the class docstring)."""
         kind = msg.get_type()
+        reason = _rejection(msg)
+        if reason is not None:
+            self.rejected[f"{kind}.{reason}"] += 1
+            return ()
+        values = self._decode(kind, msg)
+        if values is None:
+            self.counters[kind] += 1
+            return ()
+        self.accepted[kind] += 1
+        return values
+
+    def _decode(self, kind: str, msg) -> tuple[Decoded, ...] | None:
+        """The values of a usable message; None when it has none for the companion."""
         sa = self.assembler
         if kind == "HEARTBEAT":
             if is_autopilot_heartbeat(msg, self.target_system):
@@ -443,5 +498,4 @@ class Decoder:
             return (StatusText(int(msg.severity), _text(msg.text)),)
         elif kind in _MISSION_KINDS:
             return (_mission_message(msg),)
-        self.counters[kind] += 1
-        return ()
+        return None

@@ -1,20 +1,48 @@
 """Traffic tracker: ADSB_VEHICLE reports -> validated constant-velocity tracks.
 
-Inputs: :class:`companion.decode.TrafficReport` (SI, geodetic, validity flags decoded), the local
-origin (:class:`mission.frames.GeoOrigin`), vehicle time ``now_s`` and the ownship position.
-Outputs: :class:`Track` tuples predicted to ``now_s`` (NED about the origin), filtered to the
-view range R_view and the vertical band. Rate: :meth:`Tracker.update` once per report,
-:meth:`Tracker.tracks` once per replan. State: the latest accepted report per ICAO address and
-the rejection counters (:attr:`Tracker.counters`).
+Inputs: :class:`companion.decode.TrafficReport` (SI, geodetic, validity flags decoded, the
+MAVLink source that sent it), the local origin (:class:`mission.frames.GeoOrigin`), vehicle
+time, and the ownship position (NED: its down fills a missing altitude, its position ranks
+tracks for the caps). Outputs: :class:`Track` tuples predicted to ``now_s`` (NED about the
+origin), filtered to the view range R_view and the vertical band and capped nearest-first.
+Rate: :meth:`Tracker.update` once per report, :meth:`Tracker.tracks` once per replan. State:
+per ICAO address the latest accepted report as a track, the source it is bound to and a
+restart candidate; the counters (:attr:`Tracker.counters`). Memory is bounded by
+``max_tracks`` whatever arrives.
 
-Rules (each rejection has its own counter, named below):
+Every report is either accepted (``accepted``) or rejected with exactly one of the reasons
+below (:data:`REJECTIONS`; :attr:`Tracker.rejected` gives their counts), checked in this order:
 
 - ``icao_zero``: ICAO address 0; ``own_icao``: our own address (the vehicle's ADS-B out).
 - ``no_coords``: ADSB_FLAGS_VALID_COORDS (1) clear — absent flags mean absent data.
-- ``nan``: any non-finite number; ``out_of_range``: |lat| > 90, |lon| > 180, altitude outside
-  [-1000, 40000] m, heading >= 360°, speed > 600 m/s, |vertical speed| > 200 m/s.
+- ``nan``: any non-finite number (or a position that converts to one).
+- ``out_of_range``: |lat| > 90, |lon| > 180, tslc < 0, and of the fields whose flag says they
+  are valid: altitude outside [-1000, 40000] m, heading outside [0, 360)°. A field whose flag is
+  clear is not used, so its value is not judged.
+- ``implausible_speed``: a valid horizontal speed > ``max_speed_m_s`` (350 m/s, beyond any
+  aircraft that shares our airspace) or a valid |vertical speed| > 200 m/s.
 - ``stale``: tslc (time since last communication) > the expiry time.
+- ``source_conflict``: the ICAO already has a live track bound to another MAVLink source
+  (system, component). A track is bound to the source that created it until it expires, so
+  two senders using one address cannot make the track jump between them.
 - ``out_of_order``: older than the report already held for that ICAO.
+- ``teleport``: the position is inconsistent with the track's constant-velocity prediction:
+  |p - p_pred| > ``teleport_base_m`` + ½·``max_accel_m_s2``·dt² (+ ``max_speed_m_s``·dt when
+  the track's velocity was not reported), dt the time since the track's report. The base (150
+  m) covers position noise and the report-time jitter; 20 m/s² (2 g, sustained) bounds a
+  manoeuvre. 3-D when both have an altitude, else horizontal. A rejected report becomes the
+  ICAO's restart *candidate*; a report consistent with the candidate (same bound) extends it,
+  one consistent with the track drops it. When ``restart_reports`` (3) reports in a row agree
+  with each other but not with the track, the candidate replaces the track (``restarted``;
+  the report counts as accepted): a genuine restart is rejected for at most two reports, while
+  an intruder that alternates fake and real positions never moves the track. Without a
+  restart the old track expires after ``expiry_s`` anyway.
+- ``capacity``: a new ICAO while ``max_tracks`` tracks are held, no nearer to the ownship than
+  the farthest of them; when it is nearer, the farthest is dropped (``evicted``) and the new
+  one taken. Distances are 3-D from the ownship position given with the report (the origin
+  before one is known) to the tracks predicted to the report's time; the farthest is
+  re-evaluated after every change of the track set and at least every 0.5 s of vehicle time.
+
 Tracks lacking data are kept, conservatively:
 - no ALTITUDE flag (2): the track is taken to be at our altitude (always inside the band),
   counted as ``no_altitude``;
@@ -23,11 +51,12 @@ Tracks lacking data are kept, conservatively:
   zero; counted as ``no_velocity``. Vertical speed is used when VELOCITY or
   VERTICAL_VELOCITY_VALID (128) is set, else zero.
 - Velocity from heading (course over ground) and horizontal speed: vn = v cos ψ, ve = v sin ψ.
-- Prediction: constant velocity from the report's time. Expiry: a track with no report for
-  ``expiry_s`` (default 5 s) of vehicle time is dropped (``expired``).
+- Prediction: constant velocity from the report's time. Expiry: a track with no accepted
+  report for ``expiry_s`` (default 5 s) of vehicle time is dropped (``expired``).
 - Query filters (``tracks(..., own_ned_m)``): horizontal range > R_view (``filtered_range``) or
   |altitude difference| > the vertical band (``filtered_band``) leave a track out of that answer
-  (kept in the tracker); these two count per query.
+  (kept in the tracker); of the rest only the ``max_planner_tracks`` nearest (3-D) are given,
+  the others counted as ``capped``. These three count per query (per track left out).
 """
 
 from __future__ import annotations
@@ -42,17 +71,41 @@ from companion.decode import TrafficReport
 from companion.state import Track
 from mission.frames import GeoOrigin, geodetic_to_ned
 
-__all__ = ["Track", "Tracker", "TrackerConfig"]
+__all__ = ["REJECTIONS", "Track", "Tracker", "TrackerConfig"]
+
+#: Every reason a report can be rejected for, in the order they are checked.
+REJECTIONS = (
+    "icao_zero",
+    "own_icao",
+    "no_coords",
+    "nan",
+    "out_of_range",
+    "implausible_speed",
+    "stale",
+    "source_conflict",
+    "out_of_order",
+    "teleport",
+    "capacity",
+)
+
+_FARTHEST_REFRESH_S = 0.5
 
 
 @dataclass(frozen=True)
 class TrackerConfig:
-    """Tracker settings (metres, seconds of vehicle time)."""
+    """Tracker settings (metres, seconds of vehicle time; see the module docstring)."""
 
     own_icao: int | None = None
     expiry_s: float = 5.0
     view_range_m: float = math.inf
     vertical_band_m: float = math.inf
+    max_speed_m_s: float = 350.0
+    max_vertical_speed_m_s: float = 200.0
+    teleport_base_m: float = 150.0
+    max_accel_m_s2: float = 20.0
+    restart_reports: int = 3
+    max_tracks: int = 64
+    max_planner_tracks: int = 16
 
     def __post_init__(self) -> None:
         if not self.expiry_s > 0.0:
@@ -63,18 +116,43 @@ class TrackerConfig:
             raise ValueError(
                 f"TrackerConfig.vertical_band_m must be >= 0, got {self.vertical_band_m}"
             )
+        for name in ("max_speed_m_s", "max_vertical_speed_m_s", "teleport_base_m"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"TrackerConfig.{name} must be > 0, got {getattr(self, name)}")
+        if not self.max_accel_m_s2 >= 0.0:
+            raise ValueError(
+                f"TrackerConfig.max_accel_m_s2 must be >= 0, got {self.max_accel_m_s2}"
+            )
+        for name in ("restart_reports", "max_tracks", "max_planner_tracks"):
+            if not getattr(self, name) >= 1:
+                raise ValueError(f"TrackerConfig.{name} must be >= 1, got {getattr(self, name)}")
+
+
+class _Entry:
+    """What the tracker holds for one ICAO: the track, the source it is bound to, and the
+    restart candidate (a track built from rejected 'teleported' reports, with their count)."""
+
+    __slots__ = ("track", "source", "candidate", "candidate_reports")
+
+    def __init__(self, track: Track, source) -> None:
+        self.track = track
+        self.source = source
+        self.candidate: Track | None = None
+        self.candidate_reports = 0
 
 
 def _in_range(r: TrafficReport) -> bool:
     return (
         -90.0 <= r.lat_deg <= 90.0
         and -180.0 <= r.lon_deg <= 180.0
-        and -1000.0 <= r.alt_m <= 40000.0
-        and 0.0 <= r.heading_rad < 2.0 * math.pi
-        and 0.0 <= r.hor_speed_m_s <= 600.0
-        and abs(r.ver_speed_up_m_s) <= 200.0
         and r.tslc_s >= 0.0
+        and (not r.altitude_valid or -1000.0 <= r.alt_m <= 40000.0)
+        and (not r.heading_valid or 0.0 <= r.heading_rad < 2.0 * math.pi)
     )
+
+
+def _vertical_valid(r: TrafficReport) -> bool:
+    return r.velocity_valid or r.vertical_velocity_valid
 
 
 class Tracker:
@@ -83,26 +161,30 @@ class Tracker:
     def __init__(self, config: TrackerConfig | None = None) -> None:
         self.config = config or TrackerConfig()
         self.counters: Counter[str] = Counter()
-        self._tracks: dict[int, Track] = {}
+        self._entries: dict[int, _Entry] = {}
+        self._farthest: tuple[int, float, float] | None = None  # (icao, distance, at time)
 
     def __len__(self) -> int:
-        return len(self._tracks)
+        return len(self._entries)
+
+    @property
+    def rejected(self) -> dict[str, int]:
+        """Rejected reports by reason (every reason of :data:`REJECTIONS`, zeros included)."""
+        return {reason: self.counters[reason] for reason in REJECTIONS}
 
     def _reject(self, reason: str) -> bool:
         self.counters[reason] += 1
         return False
 
-    def update(
-        self, report: TrafficReport, origin: GeoOrigin, own_down_m: float | None = None
-    ) -> bool:
-        """Take one report; True when accepted. ``own_down_m`` fills a missing altitude."""
+    def _validate(self, report: TrafficReport) -> str | None:
+        """The rejection reason of the checks that need no track, or None."""
         cfg = self.config
         if report.icao == 0:
-            return self._reject("icao_zero")
+            return "icao_zero"
         if cfg.own_icao is not None and report.icao == cfg.own_icao:
-            return self._reject("own_icao")
+            return "own_icao"
         if not report.coords_valid:
-            return self._reject("no_coords")
+            return "no_coords"
         numbers = (
             report.time_s,
             report.lat_deg,
@@ -114,29 +196,86 @@ class Tracker:
             report.tslc_s,
         )
         if not all(math.isfinite(v) for v in numbers):
-            return self._reject("nan")
+            return "nan"
         if not _in_range(report):
-            return self._reject("out_of_range")
+            return "out_of_range"
+        if report.velocity_valid and report.hor_speed_m_s > cfg.max_speed_m_s:
+            return "implausible_speed"
+        if _vertical_valid(report) and abs(report.ver_speed_up_m_s) > cfg.max_vertical_speed_m_s:
+            return "implausible_speed"
         if report.tslc_s > cfg.expiry_s:
-            return self._reject("stale")
-        previous = self._tracks.get(report.icao)
-        if previous is not None and report.time_s < previous.t_s:
+            return "stale"
+        return None
+
+    def update(
+        self,
+        report: TrafficReport,
+        origin: GeoOrigin,
+        own_down_m: float | None = None,
+        own_ned_m=None,
+    ) -> bool:
+        """Take one report; True when accepted. ``own_down_m`` fills a missing altitude;
+        ``own_ned_m`` (3,) is the ownship position the track cap ranks by (None: the origin)."""
+        cfg = self.config
+        reason = self._validate(report)
+        if reason is not None:
+            return self._reject(reason)
+        entry = self._entries.get(report.icao)
+        if entry is not None and report.time_s - entry.track.t_s > cfg.expiry_s:
+            self._drop(report.icao)  # it would have expired at the next query
+            self.counters["expired"] += 1
+            entry = None
+        if entry is not None and entry.source != report.source:
+            return self._reject("source_conflict")
+        if entry is not None and report.time_s < entry.track.t_s:
             return self._reject("out_of_order")
 
+        position = self._position(report, origin, own_down_m)
+        if not np.all(np.isfinite(position)):
+            return self._reject("nan")
+
+        if entry is not None:
+            previous = entry.track
+            if not self._consistent(previous, report, position):
+                return self._teleported(entry, report, position)
+            entry.candidate, entry.candidate_reports = None, 0
+            entry.track = self._track(report, position, previous)
+        else:
+            own = self._own(own_ned_m)
+            if len(self._entries) >= cfg.max_tracks and not self._make_room(
+                report.time_s, own, float(np.linalg.norm(position - own))
+            ):
+                return self._reject("capacity")
+            self._entries[report.icao] = _Entry(self._track(report, position, None), report.source)
+            self._farthest = None
+        return self._accepted(report)
+
+    def _accepted(self, report: TrafficReport) -> bool:
+        self.counters["accepted"] += 1
+        if not report.altitude_valid:
+            self.counters["no_altitude"] += 1
+        if not (report.heading_valid and report.velocity_valid):
+            self.counters["no_velocity"] += 1
+        return True
+
+    # -- update, step by step -----------------------------------------------------------------
+    def _position(self, report: TrafficReport, origin: GeoOrigin, own_down_m) -> np.ndarray:
         altitude_valid = report.altitude_valid
         alt_amsl = report.alt_m if altitude_valid else origin.alt_amsl_m
         n, e, d = geodetic_to_ned(report.lat_deg, report.lon_deg, alt_amsl, origin)
         if not altitude_valid:
-            self.counters["no_altitude"] += 1
-            d = own_down_m if own_down_m is not None and math.isfinite(own_down_m) else 0.0
-        position = np.array([float(n), float(e), float(d)])
+            ok = own_down_m is not None and math.isfinite(own_down_m)
+            d = own_down_m if ok else 0.0
+        return np.array([float(n), float(e), float(d)])
 
+    def _track(self, report: TrafficReport, position: np.ndarray, previous: Track | None) -> Track:
+        """The track a report makes; ``previous`` (the track it extends) estimates a velocity
+        the report lacks."""
         velocity_valid = report.heading_valid and report.velocity_valid
         if velocity_valid:
             v, psi = report.hor_speed_m_s, report.heading_rad
             vn, ve = v * math.cos(psi), v * math.sin(psi)
         else:
-            self.counters["no_velocity"] += 1
             vn = ve = 0.0
             if previous is not None:
                 dt = report.time_s - previous.t_s
@@ -144,10 +283,9 @@ class Tracker:
                     vn, ve = (position[:2] - previous.position_ned_m[:2]) / dt
                 else:
                     vn, ve = previous.velocity_ned_m_s[:2]
-        vertical_valid = report.velocity_valid or report.vertical_velocity_valid
-        vd = -report.ver_speed_up_m_s if vertical_valid and altitude_valid else 0.0
-
-        self._tracks[report.icao] = Track(
+        altitude_valid = report.altitude_valid
+        vd = -report.ver_speed_up_m_s if _vertical_valid(report) and altitude_valid else 0.0
+        return Track(
             icao=report.icao,
             callsign=report.callsign,
             t_s=report.time_s,
@@ -156,28 +294,88 @@ class Tracker:
             altitude_valid=altitude_valid,
             velocity_valid=velocity_valid,
         )
-        self.counters["accepted"] += 1
+
+    def teleport_bound_m(self, dt_s: float, velocity_reported: bool) -> float:
+        """How far (m) a report ``dt_s`` after a track may lie from its prediction."""
+        cfg = self.config
+        bound = cfg.teleport_base_m + 0.5 * cfg.max_accel_m_s2 * dt_s * dt_s
+        return bound if velocity_reported else bound + cfg.max_speed_m_s * dt_s
+
+    def _consistent(self, track: Track, report: TrafficReport, position: np.ndarray) -> bool:
+        dt = max(report.time_s - track.t_s, 0.0)
+        error = position - track.predict(report.time_s).position_ned_m
+        if not (track.altitude_valid and report.altitude_valid):
+            error = error[:2]
+        return float(np.linalg.norm(error)) <= self.teleport_bound_m(dt, track.velocity_valid)
+
+    def _teleported(self, entry: _Entry, report: TrafficReport, position: np.ndarray) -> bool:
+        candidate = entry.candidate
+        if candidate is not None and report.time_s >= candidate.t_s:
+            if self._consistent(candidate, report, position):
+                entry.candidate = self._track(report, position, candidate)
+                entry.candidate_reports += 1
+                if entry.candidate_reports >= self.config.restart_reports:
+                    entry.track = entry.candidate
+                    entry.candidate, entry.candidate_reports = None, 0
+                    self._farthest = None
+                    self.counters["restarted"] += 1
+                    return self._accepted(report)
+                return self._reject("teleport")
+        entry.candidate = self._track(report, position, None)
+        entry.candidate_reports = 1
+        return self._reject("teleport")
+
+    # -- the track cap ------------------------------------------------------------------------
+    @staticmethod
+    def _own(own_ned_m) -> np.ndarray:
+        if own_ned_m is None:
+            return np.zeros(3)
+        own = np.asarray(own_ned_m, dtype=float).reshape(3)
+        return own if np.all(np.isfinite(own)) else np.zeros(3)
+
+    def _make_room(self, t_s: float, own: np.ndarray, distance_m: float) -> bool:
+        """Full: drop the farthest track if the new one (at ``distance_m``) is nearer."""
+        far = self._farthest
+        if far is None or abs(t_s - far[2]) > _FARTHEST_REFRESH_S:
+            icao, dist = max(
+                (
+                    (i, float(np.linalg.norm(e.track.predict(t_s).position_ned_m - own)))
+                    for i, e in self._entries.items()
+                ),
+                key=lambda item: item[1],
+            )
+            far = self._farthest = (icao, dist, t_s)
+        if not distance_m < far[1]:
+            return False
+        self._drop(far[0])
+        self.counters["evicted"] += 1
         return True
 
+    def _drop(self, icao: int) -> None:
+        del self._entries[icao]
+        self._farthest = None
+
+    # -- queries ------------------------------------------------------------------------------
     def expire(self, now_s: float) -> None:
         """Drop tracks with no report for more than ``expiry_s`` of vehicle time."""
         limit = self.config.expiry_s
-        for icao in [i for i, t in self._tracks.items() if now_s - t.t_s > limit]:
-            del self._tracks[icao]
+        for icao in [i for i, e in self._entries.items() if now_s - e.track.t_s > limit]:
+            self._drop(icao)
             self.counters["expired"] += 1
 
     def tracks(self, now_s: float, own_ned_m=None) -> tuple[Track, ...]:
         """Live tracks predicted to ``now_s``, sorted by ICAO.
 
         With ``own_ned_m`` (3,) the answer keeps only tracks inside R_view (horizontal) and the
-        vertical band; a track without altitude is taken to be at our altitude.
+        vertical band (a track without altitude is taken to be at our altitude), and of those
+        the ``max_planner_tracks`` nearest (3-D).
         """
         self.expire(now_s)
         out = []
-        for icao in sorted(self._tracks):
-            track = self._tracks[icao].predict(now_s)
-            if own_ned_m is not None:
-                own = np.asarray(own_ned_m, dtype=float)
+        own = None if own_ned_m is None else np.asarray(own_ned_m, dtype=float)
+        for icao in sorted(self._entries):
+            track = self._entries[icao].track.predict(now_s)
+            if own is not None:
                 rel = track.position_ned_m - own
                 if math.hypot(rel[0], rel[1]) > self.config.view_range_m:
                     self.counters["filtered_range"] += 1
@@ -186,6 +384,11 @@ class Tracker:
                     self.counters["filtered_band"] += 1
                     continue
             out.append(track)
+        cap = self.config.max_planner_tracks
+        if own is not None and len(out) > cap:
+            by_distance = sorted(out, key=lambda t: float(np.linalg.norm(t.position_ned_m - own)))
+            self.counters["capped"] += len(out) - cap
+            out = sorted(by_distance[:cap], key=lambda t: t.icao)
         return tuple(out)
 
     def nearest(self, now_s: float, own_ned_m) -> tuple[Track, float] | None:

@@ -178,8 +178,9 @@ class Runner:
             if value.origin is None or value.time_s is None:
                 self.counters["adsb_before_origin"] += 1
             else:
-                own_down = self.state.down_m if self.state is not None else None
-                self.tracker.update(value, value.origin, own_down)
+                st = self.state
+                own = None if st is None else (st.north_m, st.east_m, st.down_m)
+                self.tracker.update(value, value.origin, own[2] if own else None, own)
         elif isinstance(value, CommandAck):
             self.counters[f"ack.{value.command}.{value.result}"] += 1
             if value.answers_setpoint and value.refused:

@@ -9,7 +9,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion import encode
-from companion.decode import StateAssembler, decode_heartbeat, is_autopilot_heartbeat
+from companion.decode import Decoder, StateAssembler, decode_heartbeat, is_autopilot_heartbeat
 from mission.frames import GeoOrigin, geodetic_to_ned
 
 ORIGIN = GeoOrigin(-19.87, -43.96, 850.0)
@@ -121,3 +121,51 @@ def test_set_mode_and_message_interval():
     assert (msg.param1, msg.param2) == (33.0, 100000.0)
     hb, _ = roundtrip(encode.heartbeat(), 1, 191)
     assert hb.type == mavlink.MAV_TYPE_ONBOARD_CONTROLLER
+
+
+def test_traffic_report_carries_the_sender_of_its_message():
+    adsb = mavlink.MAVLink_adsb_vehicle_message(
+        0xA00001, -198700000, -439600000, 1, 970000, 0, 0, 0, b"X", 1, 0, 1, 0
+    )
+    msg, _ = roundtrip(adsb, sysid=1, compid=156)
+    decoder = Decoder(1, StateAssembler(ORIGIN))
+    (report,) = decoder.decode(msg)
+    assert (report.src_system, report.src_component) == (1, 156)
+    assert report.source == (1, 156)
+
+
+def home(lat=-198700000, lon=-439600000, alt=850000):
+    return mavlink.MAVLink_home_position_message(lat, lon, alt, 0, 0, 0, [1, 0, 0, 0], 0, 0, 0)
+
+
+def test_decoder_counts_every_message_once_and_rejects_unusable_content():
+    decoder = Decoder(1, StateAssembler(None))
+    gcs_hb = mavlink.MAVLink_heartbeat_message(
+        mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3
+    )
+    messages = [
+        home(lat=-950000000),  # |lat| > 90: would become the origin
+        home(alt=-2_000_000_000),
+        gpi(lat=2_000_000_000),
+        mavlink.MAVLink_attitude_message(100, math.nan, 0.0, 0.0, 0, 0, 0),
+        mavlink.MAVLink_vfr_hud_message(math.inf, 0.0, 0, 0, 0.0, 0.0),
+        gcs_hb,
+        mavlink.MAVLink_sys_status_message(0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0),
+        home(),
+        mavlink.MAVLink_attitude_message(100, 0.1, 0.0, 0.2, 0, 0, 0),
+        gpi(),
+    ]
+    values = [v for m in messages for v in decoder.decode(roundtrip(m)[0])]
+    assert decoder.rejected == {
+        "HOME_POSITION.out_of_range": 2,
+        "GLOBAL_POSITION_INT.out_of_range": 1,
+        "ATTITUDE.nan": 1,
+        "VFR_HUD.nan": 1,
+    }
+    assert decoder.counters == {"HEARTBEAT": 1, "SYS_STATUS": 1}
+    assert decoder.accepted == {"HOME_POSITION": 1, "ATTITUDE": 1, "GLOBAL_POSITION_INT": 1}
+    total = sum(decoder.rejected.values()) + decoder.counters.total() + decoder.accepted.total()
+    assert total == len(messages)
+    assert decoder.home.lat_deg == pytest.approx(-19.87)  # the bad homes changed nothing
+    state = values[-1]
+    assert state.roll_rad == pytest.approx(0.1) and math.isnan(state.airspeed_m_s)

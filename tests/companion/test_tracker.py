@@ -78,7 +78,9 @@ def test_constant_velocity_prediction():
         (dict(lon_deg=-181.0), "out_of_range"),
         (dict(alt_m=50000.0), "out_of_range"),
         (dict(heading_rad=math.radians(360.0)), "out_of_range"),
-        (dict(hor_speed_m_s=700.0), "out_of_range"),
+        (dict(hor_speed_m_s=351.0), "implausible_speed"),
+        (dict(ver_speed_up_m_s=-201.0), "implausible_speed"),
+        (dict(tslc_s=-1.0), "out_of_range"),
         (dict(tslc_s=6.0), "stale"),
     ],
 )
@@ -167,3 +169,135 @@ def test_decode_traffic_converts_mavlink_units():
     assert r.heading_rad == pytest.approx(math.pi)
     assert r.hor_speed_m_s == pytest.approx(30.0) and r.ver_speed_up_m_s == pytest.approx(-1.5)
     assert r.callsign == "TRF1" and r.time_s == 3.5 and r.tslc_s == 1.0
+
+
+# -- hardening: plausibility, teleports, sources, caps -------------------------------------------
+
+
+def test_fields_whose_flag_is_clear_are_not_judged():
+    tr = Tracker()
+    # no heading / velocity flag: a garbage heading and speed are not used, so not rejected
+    r = report(flags=1 | 2, heading_rad=math.radians(655.35), hor_speed_m_s=655.35)
+    assert tr.update(r, ORIGIN)
+    # no altitude flag: a garbage altitude is not used either (the track is at our altitude)
+    assert tr.update(report(icao=2, flags=ALL & ~2, alt_m=-2e6), ORIGIN, own_down_m=-100.0)
+    assert tr.counters["accepted"] == 2
+
+
+def test_a_report_far_from_the_prediction_is_a_teleport():
+    tr = Tracker()
+    assert tr.update(report(n=1000.0, t=10.0, heading_deg=180.0, speed=30.0), ORIGIN)
+    # 1 s later the prediction is n = 970; 150 m + 10 m allowed
+    assert tr.update(report(n=970.0 - 150.0, t=11.0), ORIGIN)
+    assert not tr.update(report(n=820.0 - 30.0 - 200.0, t=12.0), ORIGIN)
+    assert tr.counters["teleport"] == 1
+    (track,) = tr.tracks(12.0)
+    assert track.position_ned_m[0] == pytest.approx(820.0 - 30.0, abs=0.1)  # the prediction
+
+
+def test_teleport_bound_grows_with_the_time_since_the_last_report():
+    tr = Tracker()
+    assert tr.teleport_bound_m(0.0, True) == pytest.approx(150.0)
+    assert tr.teleport_bound_m(4.0, True) == pytest.approx(150.0 + 0.5 * 20.0 * 16.0)
+    assert tr.teleport_bound_m(1.0, False) == pytest.approx(150.0 + 10.0 + 350.0)
+    tr.update(report(n=1000.0, t=0.0, speed=0.0, heading_deg=0.0), ORIGIN)
+    assert not tr.update(report(n=1000.0 + 200.0, t=0.5, speed=0.0, heading_deg=0.0), ORIGIN)
+    tr = Tracker()
+    tr.update(report(n=1000.0, t=0.0, speed=0.0, heading_deg=0.0), ORIGIN)
+    assert tr.update(report(n=1000.0 + 200.0, t=4.0, speed=0.0, heading_deg=0.0), ORIGIN)
+
+
+def test_a_track_without_reported_velocity_may_move_at_the_speed_limit():
+    tr = Tracker()
+    no_vel = ALL & ~8
+    tr.update(report(n=0.0, t=0.0, flags=no_vel), ORIGIN)
+    assert tr.update(report(n=400.0, t=1.0, flags=no_vel), ORIGIN)  # 400 m in 1 s: < 510 m
+    assert not tr.update(report(n=400.0 + 30.0 * 400, t=2.0, flags=no_vel), ORIGIN)
+
+
+def test_three_consistent_teleported_reports_restart_the_track():
+    tr = Tracker()
+    assert tr.update(report(n=1000.0, t=0.0, heading_deg=0.0, speed=20.0), ORIGIN)
+    # the aircraft is now reported 3 km away, moving consistently there
+    far = [report(n=4000.0 + 20.0 * k, t=1.0 + k, heading_deg=0.0, speed=20.0) for k in range(3)]
+    assert not tr.update(far[0], ORIGIN) and not tr.update(far[1], ORIGIN)
+    assert tr.tracks(2.0)[0].position_ned_m[0] == pytest.approx(1040.0, abs=0.1)
+    assert tr.update(far[2], ORIGIN)
+    assert tr.counters["teleport"] == 2 and tr.counters["restarted"] == 1
+    assert tr.tracks(3.0)[0].position_ned_m[0] == pytest.approx(4040.0, abs=0.1)
+
+
+def test_alternating_fake_positions_never_move_the_track():
+    tr = Tracker()
+    tr.update(report(n=1000.0, t=0.0, heading_deg=0.0, speed=20.0), ORIGIN)
+    for k in range(1, 20):
+        t = 0.5 * k
+        fake = report(n=3000.0 + 20.0 * t, t=t, heading_deg=0.0, speed=20.0)
+        real = report(n=1000.0 + 20.0 * t, t=t, heading_deg=0.0, speed=20.0)
+        assert not tr.update(fake, ORIGIN)
+        assert tr.update(real, ORIGIN)
+    assert tr.counters["restarted"] == 0 and tr.counters["teleport"] == 19
+    assert tr.tracks(9.5)[0].position_ned_m[0] == pytest.approx(1190.0, abs=0.1)
+
+
+def test_an_icao_is_bound_to_the_source_that_created_it_until_it_expires():
+    tr = Tracker(TrackerConfig(expiry_s=2.0))
+    assert tr.update(report(n=1000.0, t=0.0, src_system=1, src_component=1), ORIGIN)
+    # the same address from another sender, at a plausible position: still rejected
+    assert not tr.update(report(n=990.0, t=0.5, src_system=1, src_component=156), ORIGIN)
+    assert not tr.update(report(n=5000.0, t=1.0, src_system=7, src_component=1), ORIGIN)
+    assert tr.counters["source_conflict"] == 2
+    assert tr.update(report(n=970.0, t=1.0, src_system=1, src_component=1), ORIGIN)
+    # once the first sender is silent past the expiry, the other may take the address
+    assert tr.update(report(n=500.0, t=3.5, src_system=1, src_component=156), ORIGIN)
+    assert tr.counters["expired"] == 1
+    assert not tr.update(report(n=400.0, t=4.0, src_system=1, src_component=1), ORIGIN)
+    (track,) = tr.tracks(3.5)
+    assert track.position_ned_m[0] == pytest.approx(500.0, abs=0.1)
+
+
+def test_track_cap_keeps_the_nearest():
+    tr = Tracker(TrackerConfig(max_tracks=3))
+    own = [0.0, 0.0, -120.0]
+    for icao, n in ((1, 3000.0), (2, 2000.0), (3, 1000.0)):
+        assert tr.update(report(icao=icao, n=n, speed=0.0), ORIGIN, own_ned_m=own)
+    assert not tr.update(report(icao=4, n=4000.0, speed=0.0), ORIGIN, own_ned_m=own)
+    assert tr.counters["capacity"] == 1
+    assert tr.update(report(icao=5, n=500.0, speed=0.0), ORIGIN, own_ned_m=own)
+    assert tr.counters["evicted"] == 1 and len(tr) == 3
+    assert [t.icao for t in tr.tracks(10.0)] == [2, 3, 5]  # the farthest (1) went
+    # a held track is updated whatever its distance
+    assert tr.update(report(icao=2, n=2000.0, t=10.5, speed=0.0), ORIGIN, own_ned_m=own)
+
+
+def test_the_planner_query_gives_at_most_the_nearest_max_planner_tracks():
+    tr = Tracker(TrackerConfig(max_planner_tracks=2))
+    for icao, n in ((1, 900.0), (2, 300.0), (3, 600.0), (4, 100.0)):
+        tr.update(report(icao=icao, n=n, speed=0.0), ORIGIN)
+    kept = tr.tracks(10.0, own_ned_m=[0.0, 0.0, -120.0])
+    assert [t.icao for t in kept] == [2, 4]
+    assert tr.counters["capped"] == 2
+    assert len(tr.tracks(10.0)) == 4  # no cap without an ownship (not the planner's query)
+
+
+def test_every_report_is_accepted_or_rejected_for_one_reason():
+    rng = np.random.default_rng(3)
+    tr = Tracker(TrackerConfig(own_icao=7, max_tracks=5))
+    n = 0
+    for k in range(400):
+        t = 0.05 * k
+        kw = dict(
+            icao=int(rng.integers(0, 12)),
+            n=float(rng.normal(0.0, 3000.0)),
+            t=t + float(rng.normal(0.0, 0.5)),
+            speed=float(rng.uniform(0.0, 400.0)),
+            flags=int(rng.integers(0, 32)),
+            src_component=int(rng.integers(1, 3)),
+        )
+        tr.update(report(**kw), ORIGIN)
+        n += 1
+        if k % 50 == 0:
+            tr.tracks(t)
+    assert tr.counters["accepted"] + sum(tr.rejected.values()) == n
+    assert len(tr) <= 5
+    assert all(tr.rejected[r] > 0 for r in ("icao_zero", "own_icao", "no_coords", "teleport"))
