@@ -22,6 +22,7 @@ file) becomes the local frame: the decoder is re-oriented to it.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -62,14 +63,14 @@ class FlySetup:
 
 def with_tuning(config: FlyConfig, params: dict[str, float]) -> FlyConfig:
     """``config`` with the setpoint stage's L1 tuning from the parameters the vehicle gave
-    (NAVL1_PERIOD, NAVL1_DAMPING, |WP_LOITER_RAD|; missing or non-positive ones keep the
-    defaults)."""
+    (NAVL1_PERIOD, NAVL1_DAMPING, |WP_LOITER_RAD|; missing, non-positive or non-finite ones
+    keep the defaults)."""
     tuning = {
         "l1_period_s": params.get("NAVL1_PERIOD"),
         "l1_damping": params.get("NAVL1_DAMPING"),
         "loiter_radius_m": abs(params["WP_LOITER_RAD"]) if "WP_LOITER_RAD" in params else None,
     }
-    tuning = {k: v for k, v in tuning.items() if v is not None and v > 0}
+    tuning = {k: v for k, v in tuning.items() if v is not None and 0 < v < math.inf}
     if not tuning:
         return config
     return replace(config, setpoints=replace(config.setpoints, **tuning))

@@ -4,6 +4,7 @@ built from (the start-up's values taken in without running the loops)."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
@@ -92,3 +93,9 @@ def test_with_tuning_keeps_defaults_for_missing_or_non_positive_parameters():
     tuned = with_tuning(cfg, {"WP_LOITER_RAD": -90.0, "NAVL1_PERIOD": 0.0})
     assert tuned.setpoints.loiter_radius_m == 90.0
     assert tuned.setpoints.l1_period_s == cfg.setpoints.l1_period_s
+
+
+def test_with_tuning_ignores_non_finite_parameters():
+    cfg = FlyConfig()
+    tuned = with_tuning(cfg, {"NAVL1_PERIOD": math.inf, "NAVL1_DAMPING": math.nan})
+    assert tuned is cfg
