@@ -51,6 +51,7 @@ from companion.decode import Decoded, Decoder, decode_param_value, is_autopilot_
 
 __all__ = [
     "DEFAULT_STREAM_RATES_HZ",
+    "DROP_COUNTERS",
     "Exchange",
     "Link",
     "LinkConfig",
@@ -67,6 +68,9 @@ __all__ = [
 ]
 
 COMPANION_COMPONENT = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER  # 191
+
+#: The counters of :class:`Link` that count received input it dropped (see "Bad input").
+DROP_COUNTERS = ("bad_data", "unknown", "foreign", "before_heartbeat")
 
 #: Requested stream rates (Hz). HEARTBEAT faster than its usual 1 Hz so that a mode change
 #: by a pilot/GCS is seen within ~0.25 s of vehicle time.

@@ -2,7 +2,10 @@
 
 Flies a scenario end to end — ``swerve sitl`` and ``swerve fly`` as separate processes on
 free loopback ports (see :mod:`companion.demo.run`) — then scores the SITL's truth log
-(:mod:`mission.scoring`) into ``DIR/summary.json`` and draws ``DIR/report.png``.
+(:mod:`mission.scoring`) into ``DIR/summary.json`` and draws ``DIR/report.png``. Besides the
+scoring keys, summary.json has ``ended_by``, ``vo`` and the companion's input counters
+(``traffic_rejected``, ``link_dropped``, ``decode_rejected``: :data:`companion.demo.run.
+INPUT_COUNTER_KEYS`).
 
 Exit codes: 0 the mission completed with no loss of separation and no no-fly-zone
 incursion; 1 the flight failed (or was interrupted); 2 bad usage or input (e.g. a scenario
@@ -83,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
         return 2
 
     from companion.demo.report import write_report
-    from companion.demo.run import DemoPaths, fly_scenario
+    from companion.demo.run import DemoPaths, fly_scenario, input_counters
     from companion.logs import read_planner_log
     from mission.scoring import score
     from mission.truth import TruthLogError, read_truth_log
@@ -117,6 +120,7 @@ def run(args: argparse.Namespace) -> int:
     summary = score(log, planner_records=records, wall_seconds=outcome.wall_seconds)
     summary["ended_by"] = outcome.ended_by
     summary["vo"] = not args.no_vo
+    summary.update(input_counters(records))
     paths.summary.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
     write_report(paths.report, log, records, summary)
     ok = (

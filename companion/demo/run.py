@@ -30,7 +30,23 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["DemoPaths", "FlightOutcome", "free_udp_port", "fly_scenario"]
+__all__ = [
+    "INPUT_COUNTER_KEYS",
+    "DemoPaths",
+    "FlightOutcome",
+    "free_udp_port",
+    "fly_scenario",
+    "input_counters",
+]
+
+#: summary.json keys the demo adds from the companion's exit record (planner log, ``event:
+#: exit``): dicts reason -> count of the vehicle input the companion dropped —
+#: ``traffic_rejected`` (ADS-B reports, by tracker rule: :mod:`companion.tracker`, plus
+#: ``before_origin``), ``link_dropped`` (received frames dropped by the link: bad CRC or garbage,
+#: unknown ids, other systems, before the autopilot's heartbeat) and ``decode_rejected``
+#: (messages of unusable content, ``TYPE.reason``). None when the companion wrote no exit
+#: record (it was killed).
+INPUT_COUNTER_KEYS = ("traffic_rejected", "link_dropped", "decode_rejected")
 
 
 @dataclass(frozen=True)
@@ -83,6 +99,13 @@ def free_udp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
         sock.bind(("127.0.0.1", 0))
         return int(sock.getsockname()[1])
+
+
+def input_counters(planner_records) -> dict[str, dict[str, int] | None]:
+    """The :data:`INPUT_COUNTER_KEYS` of summary.json from the planner log's last exit record."""
+    exits = [r for r in planner_records if r.get("event") == "exit"]
+    last = exits[-1] if exits else {}
+    return {key: last.get(key) for key in INPUT_COUNTER_KEYS}
 
 
 def _swerve(*args: str) -> list[str]:

@@ -194,6 +194,11 @@ def fly(args) -> int:  # noqa: C901 - linear start-up sequence
             "counters": dict(runner.counters),
             "link": dict(link.counters),
             "tracker": dict(runner.tracker.counters),
+            "decode": {
+                "accepted": dict(runner.decoder.accepted),
+                "no_value": dict(runner.decoder.counters),
+            },
+            **runner.input_counters(),
         }
         planner_log.write(summary)
         _err(f"stopped: {runner.takeover.phase.value} ({json.dumps(summary['counters'])})")

@@ -41,7 +41,10 @@ Planner log (one JSON line per applied replan): ``t_s`` (vehicle time it was ask
 ``applied_t_s``, ``latency_ms`` (wall), ``late``, ``feasible``, ``cost``, ``intruders``
 (considered), ``leg``, ``complete``, the planner's own fields (``accepted``, ``flags``, ...) and,
 when the path changed, ``path_ne`` (the new path, north/east m, ~25 m apart); failing replans
-carry ``error``; ``event`` lines (``replan_overdue``, ``exit``) carry no latency.
+carry ``error``; ``event`` lines (``replan_overdue``, ``input_dropped``, ``exit``) carry no
+latency. ``input_dropped`` is written at the status period when input was dropped since the
+previous one: the totals so far of :meth:`Runner.input_counters` (non-zero entries) and the
+number of tracks held.
 """
 
 from __future__ import annotations
@@ -61,6 +64,7 @@ from companion.decode import CommandAck, TrafficReport, VehicleMode, VehicleTime
 from companion.fly.replanner import PlanOutcome, PlanSource
 from companion.fly.worker import PlannerWorker
 from companion.guidance.vector_field import GuidanceParams
+from companion.link import DROP_COUNTERS
 from companion.logs import PlannerLog, status_line
 from companion.setpoints import SetpointConfig, SetpointStream
 from companion.state import VehicleState
@@ -146,6 +150,7 @@ class Runner:
         self._overdue_logged = False
         self._next_plan_s = -math.inf
         self._next_status_s = -math.inf
+        self._drops_logged = 0
         for value in setup.backlog:
             self._take(value, live=False)
         if setup.fence_error is not None:
@@ -162,6 +167,19 @@ class Runner:
     @property
     def now_s(self) -> float | None:
         return self.decoder.time_s
+
+    def input_counters(self) -> dict[str, dict[str, int]]:
+        """What was dropped of the vehicle's input, by stage: ``link_dropped`` (the link's
+        :data:`companion.link.DROP_COUNTERS`), ``decode_rejected`` (``TYPE.reason``) and
+        ``traffic_rejected`` (the tracker's reasons, plus ``before_origin``: ADS-B before the
+        local origin was known)."""
+        traffic = self.tracker.rejected
+        traffic["before_origin"] = self.counters["adsb_before_origin"]
+        return {
+            "link_dropped": {k: self.link.counters[k] for k in DROP_COUNTERS},
+            "decode_rejected": dict(self.decoder.rejected),
+            "traffic_rejected": traffic,
+        }
 
     # -- values from the vehicle ------------------------------------------------------------
     def handle(self, value) -> None:
@@ -215,6 +233,17 @@ class Runner:
         if now_s >= self._next_status_s:
             self._next_status_s = now_s + self.config.status_period_s
             self._status(now_s)
+            self._log_drops(now_s)
+
+    def _log_drops(self, now_s: float) -> None:
+        counts = self.input_counters()
+        total = sum(sum(stage.values()) for stage in counts.values())
+        if total == self._drops_logged:
+            return
+        self._drops_logged = total
+        record = {"t_s": now_s, "event": "input_dropped", "tracks": len(self.tracker)}
+        record.update({k: {r: n for r, n in v.items() if n} for k, v in counts.items()})
+        self._log(record)
 
     def _collect(self, now_s: float) -> None:
         worker = self.worker

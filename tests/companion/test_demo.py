@@ -97,3 +97,20 @@ def test_unknown_scenario_is_exit_2():
     proc = _demo("no-such-scenario")
     assert proc.returncode == 2
     assert "no-such-scenario" in proc.stderr
+
+
+def test_input_counters_come_from_the_last_exit_record():
+    from companion.demo.run import INPUT_COUNTER_KEYS, input_counters
+
+    records = [
+        {"t_s": 1.0, "latency_ms": 3.0},
+        {"t_s": 2.0, "event": "input_dropped", "traffic_rejected": {"teleport": 1}},
+        {"event": "exit", "traffic_rejected": {"teleport": 2}, "link_dropped": {"foreign": 1},
+         "decode_rejected": {}},
+    ]  # fmt: skip
+    assert input_counters(records) == {
+        "traffic_rejected": {"teleport": 2},
+        "link_dropped": {"foreign": 1},
+        "decode_rejected": {},
+    }
+    assert input_counters(records[:2]) == dict.fromkeys(INPUT_COUNTER_KEYS)  # killed: no exit
