@@ -286,6 +286,7 @@ class StateAssembler:
     def __init__(self, origin: GeoOrigin | None = None) -> None:
         self._fixed_origin = origin
         self.home: Home | None = None
+        self._home_origin: tuple[Home, GeoOrigin] | None = None
         self.time_s: float | None = None
         self._attitude = (math.nan, math.nan, math.nan)
         self._airspeed_m_s = math.nan
@@ -294,7 +295,12 @@ class StateAssembler:
     def origin(self) -> GeoOrigin | None:
         if self._fixed_origin is not None:
             return self._fixed_origin
-        return self.home.origin() if self.home is not None else None
+        home = self.home
+        if home is None:
+            return None
+        if self._home_origin is None or self._home_origin[0] is not home:
+            self._home_origin = (home, home.origin())  # built once per home, not per message
+        return self._home_origin[1]
 
     @property
     def origin_source(self) -> str:

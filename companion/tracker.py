@@ -128,17 +128,27 @@ class TrackerConfig:
                 raise ValueError(f"TrackerConfig.{name} must be >= 1, got {getattr(self, name)}")
 
 
-class _Entry:
-    """What the tracker holds for one ICAO: the track, the source it is bound to, and the
-    restart candidate (a track built from rejected 'teleported' reports, with their count)."""
+def _kinematics(track: Track) -> tuple[float, ...]:
+    """(t, n, e, d, vn, ve, vd) of a track as floats, for the per-report arithmetic."""
+    return (track.t_s, *track.position_ned_m.tolist(), *track.velocity_ned_m_s.tolist())
 
-    __slots__ = ("track", "source", "candidate", "candidate_reports")
+
+class _Entry:
+    """What the tracker holds for one ICAO: the track (and its kinematics as floats), the
+    source it is bound to, and the restart candidate (a track built from rejected
+    'teleported' reports, with their count)."""
+
+    __slots__ = ("track", "kin", "source", "candidate", "candidate_reports")
 
     def __init__(self, track: Track, source) -> None:
-        self.track = track
         self.source = source
         self.candidate: Track | None = None
         self.candidate_reports = 0
+        self.set(track)
+
+    def set(self, track: Track) -> None:
+        self.track = track
+        self.kin = _kinematics(track)
 
 
 def _in_range(r: TrafficReport) -> bool:
@@ -231,19 +241,19 @@ class Tracker:
             return self._reject("out_of_order")
 
         position = self._position(report, origin, own_down_m)
-        if not np.all(np.isfinite(position)):
+        if not all(math.isfinite(x) for x in position):
             return self._reject("nan")
 
         if entry is not None:
             previous = entry.track
-            if not self._consistent(previous, report, position):
+            if not self._consistent(entry.kin, previous, report, position):
                 return self._teleported(entry, report, position)
             entry.candidate, entry.candidate_reports = None, 0
-            entry.track = self._track(report, position, previous)
+            entry.set(self._track(report, position, previous))
         else:
             own = self._own(own_ned_m)
             if len(self._entries) >= cfg.max_tracks and not self._make_room(
-                report.time_s, own, float(np.linalg.norm(position - own))
+                report.time_s, own, math.dist(position, own)
             ):
                 return self._reject("capacity")
             self._entries[report.icao] = _Entry(self._track(report, position, None), report.source)
@@ -259,16 +269,17 @@ class Tracker:
         return True
 
     # -- update, step by step -----------------------------------------------------------------
-    def _position(self, report: TrafficReport, origin: GeoOrigin, own_down_m) -> np.ndarray:
+    @staticmethod
+    def _position(report: TrafficReport, origin: GeoOrigin, own_down_m) -> tuple[float, ...]:
         altitude_valid = report.altitude_valid
         alt_amsl = report.alt_m if altitude_valid else origin.alt_amsl_m
         n, e, d = geodetic_to_ned(report.lat_deg, report.lon_deg, alt_amsl, origin)
         if not altitude_valid:
             ok = own_down_m is not None and math.isfinite(own_down_m)
             d = own_down_m if ok else 0.0
-        return np.array([float(n), float(e), float(d)])
+        return (float(n), float(e), float(d))
 
-    def _track(self, report: TrafficReport, position: np.ndarray, previous: Track | None) -> Track:
+    def _track(self, report: TrafficReport, position, previous: Track | None) -> Track:
         """The track a report makes; ``previous`` (the track it extends) estimates a velocity
         the report lacks."""
         velocity_valid = report.heading_valid and report.velocity_valid
@@ -280,7 +291,8 @@ class Tracker:
             if previous is not None:
                 dt = report.time_s - previous.t_s
                 if 0.2 <= dt <= 10.0:
-                    vn, ve = (position[:2] - previous.position_ned_m[:2]) / dt
+                    pn, pe = previous.position_ned_m[:2].tolist()
+                    vn, ve = (position[0] - pn) / dt, (position[1] - pe) / dt
                 else:
                     vn, ve = previous.velocity_ned_m_s[:2]
         altitude_valid = report.altitude_valid
@@ -289,7 +301,7 @@ class Tracker:
             icao=report.icao,
             callsign=report.callsign,
             t_s=report.time_s,
-            position_ned_m=position,
+            position_ned_m=np.array(position, dtype=float),
             velocity_ned_m_s=np.array([float(vn), float(ve), float(vd)]),
             altitude_valid=altitude_valid,
             velocity_valid=velocity_valid,
@@ -301,21 +313,27 @@ class Tracker:
         bound = cfg.teleport_base_m + 0.5 * cfg.max_accel_m_s2 * dt_s * dt_s
         return bound if velocity_reported else bound + cfg.max_speed_m_s * dt_s
 
-    def _consistent(self, track: Track, report: TrafficReport, position: np.ndarray) -> bool:
-        dt = max(report.time_s - track.t_s, 0.0)
-        error = position - track.predict(report.time_s).position_ned_m
-        if not (track.altitude_valid and report.altitude_valid):
-            error = error[:2]
-        return float(np.linalg.norm(error)) <= self.teleport_bound_m(dt, track.velocity_valid)
+    def _consistent(self, kin, track: Track, report: TrafficReport, position) -> bool:
+        """Is ``position`` (of ``report``) within the teleport bound of ``track``'s prediction
+        (``kin``: its kinematics as floats)?"""
+        t, n, e, d, vn, ve, vd = kin
+        dt = max(report.time_s - t, 0.0)
+        en = position[0] - (n + vn * dt)
+        ee = position[1] - (e + ve * dt)
+        if track.altitude_valid and report.altitude_valid:
+            error = math.sqrt(en * en + ee * ee + (position[2] - (d + vd * dt)) ** 2)
+        else:
+            error = math.hypot(en, ee)
+        return error <= self.teleport_bound_m(dt, track.velocity_valid)
 
-    def _teleported(self, entry: _Entry, report: TrafficReport, position: np.ndarray) -> bool:
+    def _teleported(self, entry: _Entry, report: TrafficReport, position) -> bool:
         candidate = entry.candidate
         if candidate is not None and report.time_s >= candidate.t_s:
-            if self._consistent(candidate, report, position):
+            if self._consistent(_kinematics(candidate), candidate, report, position):
                 entry.candidate = self._track(report, position, candidate)
                 entry.candidate_reports += 1
                 if entry.candidate_reports >= self.config.restart_reports:
-                    entry.track = entry.candidate
+                    entry.set(entry.candidate)
                     entry.candidate, entry.candidate_reports = None, 0
                     self._farthest = None
                     self.counters["restarted"] += 1
@@ -327,24 +345,27 @@ class Tracker:
 
     # -- the track cap ------------------------------------------------------------------------
     @staticmethod
-    def _own(own_ned_m) -> np.ndarray:
+    def _own(own_ned_m) -> tuple[float, float, float]:
         if own_ned_m is None:
-            return np.zeros(3)
-        own = np.asarray(own_ned_m, dtype=float).reshape(3)
-        return own if np.all(np.isfinite(own)) else np.zeros(3)
+            return (0.0, 0.0, 0.0)
+        n, e, d = (float(x) for x in own_ned_m)
+        return (n, e, d) if all(math.isfinite(x) for x in (n, e, d)) else (0.0, 0.0, 0.0)
 
-    def _make_room(self, t_s: float, own: np.ndarray, distance_m: float) -> bool:
+    def _make_room(self, t_s: float, own, distance_m: float) -> bool:
         """Full: drop the farthest track if the new one (at ``distance_m``) is nearer."""
         far = self._farthest
         if far is None or abs(t_s - far[2]) > _FARTHEST_REFRESH_S:
-            icao, dist = max(
-                (
-                    (i, float(np.linalg.norm(e.track.predict(t_s).position_ned_m - own)))
-                    for i, e in self._entries.items()
-                ),
-                key=lambda item: item[1],
-            )
-            far = self._farthest = (icao, dist, t_s)
+            on, oe, od = own
+            best_icao, best = None, -1.0
+            for icao, entry in self._entries.items():
+                t, n, e, d, vn, ve, vd = entry.kin
+                dt = t_s - t
+                dist = math.sqrt(
+                    (n + vn * dt - on) ** 2 + (e + ve * dt - oe) ** 2 + (d + vd * dt - od) ** 2
+                )
+                if dist > best:
+                    best_icao, best = icao, dist
+            far = self._farthest = (best_icao, best, t_s)
         if not distance_m < far[1]:
             return False
         self._drop(far[0])

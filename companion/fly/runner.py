@@ -43,8 +43,8 @@ Planner log (one JSON line per applied replan): ``t_s`` (vehicle time it was ask
 when the path changed, ``path_ne`` (the new path, north/east m, ~25 m apart); failing replans
 carry ``error``; ``event`` lines (``replan_overdue``, ``input_dropped``, ``exit``) carry no
 latency. ``input_dropped`` is written at the status period when input was dropped since the
-previous one: the totals so far of :meth:`Runner.input_counters` (non-zero entries) and the
-number of tracks held.
+previous one (or since the runner started): the totals so far of
+:meth:`Runner.input_counters` (non-zero entries) and the number of tracks held.
 """
 
 from __future__ import annotations
@@ -150,9 +150,9 @@ class Runner:
         self._overdue_logged = False
         self._next_plan_s = -math.inf
         self._next_status_s = -math.inf
-        self._drops_logged = 0
         for value in setup.backlog:
             self._take(value, live=False)
+        self._drops_logged = self._drops_total()  # what start-up dropped is not news
         if setup.fence_error is not None:
             self.counters["fence_download_failed"] += 1
 
@@ -235,12 +235,15 @@ class Runner:
             self._status(now_s)
             self._log_drops(now_s)
 
+    def _drops_total(self) -> int:
+        return sum(sum(stage.values()) for stage in self.input_counters().values())
+
     def _log_drops(self, now_s: float) -> None:
-        counts = self.input_counters()
-        total = sum(sum(stage.values()) for stage in counts.values())
+        total = self._drops_total()
         if total == self._drops_logged:
             return
         self._drops_logged = total
+        counts = self.input_counters()
         record = {"t_s": now_s, "event": "input_dropped", "tracks": len(self.tracker)}
         record.update({k: {r: n for r, n in v.items() if n} for k, v in counts.items()})
         self._log(record)
