@@ -60,6 +60,7 @@ from mission.signing import ACCEPTED as SIGNING_ACCEPTED
 
 __all__ = [
     "DEFAULT_STREAM_RATES_HZ",
+    "DROP_COUNTERS",
     "Exchange",
     "Link",
     "LinkConfig",
@@ -81,6 +82,18 @@ COMPANION_COMPONENT = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER  # 191
 #: library's numbering (ArduPilot uses the channel number). Our stream is told apart from a
 #: ground station's by (sysid, 191).
 COMPANION_LINK_ID = 0
+
+#: The counters of :class:`Link` that count received input it dropped (see "Bad input").
+DROP_COUNTERS = (
+    "bad_data",
+    "unknown",
+    "foreign",
+    "before_heartbeat",
+    "signing_unsigned",
+    "signing_bad_signature",
+    "signing_replay",
+    "signing_stale",
+)
 
 #: Requested stream rates (Hz). HEARTBEAT faster than its usual 1 Hz so that a mode change
 #: by a pilot/GCS is seen within ~0.25 s of vehicle time.
