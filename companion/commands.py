@@ -11,7 +11,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["Command", "CourseCommand", "ModeRequest", "ParamRequest", "Reposition"]
+__all__ = [
+    "Command",
+    "CourseCommand",
+    "LockstepAck",
+    "ModeRequest",
+    "ParamRequest",
+    "Reposition",
+]
 
 
 @dataclass(frozen=True)
@@ -51,4 +58,13 @@ class ParamRequest:
     name: str
 
 
-Command = Reposition | CourseCommand | ModeRequest | ParamRequest
+@dataclass(frozen=True)
+class LockstepAck:
+    """Lockstep: everything for vehicle time ``time_boot_ms`` has been consumed and sent; a
+    lockstep SITL may step on (:mod:`fdm.sim`). A real autopilot ignores it (SYSTEM_TIME with
+    no UNIX time)."""
+
+    time_boot_ms: int
+
+
+Command = Reposition | CourseCommand | ModeRequest | ParamRequest | LockstepAck

@@ -33,7 +33,14 @@ import math
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from companion.commands import Command, CourseCommand, ModeRequest, ParamRequest, Reposition
+from companion.commands import (
+    Command,
+    CourseCommand,
+    LockstepAck,
+    ModeRequest,
+    ParamRequest,
+    Reposition,
+)
 
 __all__ = [
     "change_heading",
@@ -198,6 +205,12 @@ def param_request_read(
     )
 
 
+def lockstep_ack(time_boot_ms: int):
+    """SYSTEM_TIME with ``time_unix_usec`` 0 (no UNIX time: ArduPilot's RTC rejects it) and
+    the consumed vehicle time: the lockstep acknowledgement (:mod:`fdm.sim`)."""
+    return mavlink.MAVLink_system_time_message(0, int(time_boot_ms) & 0xFFFFFFFF)
+
+
 def command(value: Command, target_system: int, target_component: int):
     """The MAVLink message for one of the companion's command values, addressed to the
     vehicle (``target_system``, ``target_component``). TypeError for anything else."""
@@ -223,4 +236,6 @@ def command(value: Command, target_system: int, target_component: int):
         return set_mode(ts, tc, value.custom_mode)
     if isinstance(value, ParamRequest):
         return param_request_read(ts, tc, value.name)
+    if isinstance(value, LockstepAck):
+        return lockstep_ack(value.time_boot_ms)
     raise TypeError(f"not a companion command: {value!r}")

@@ -1,13 +1,19 @@
 """``swerve sitl``: fly a scenario in the SITL harness and serve MAVLink on loopback.
 
 ``swerve sitl [SCENARIO] [--aircraft NAME] [--aircraft-path DIR] [--mavlink URL]...
-[--speedup N] [--truth FILE] [--duration S] [--mode MODE] [--param NAME=VALUE]...``
+[--speedup N] [--truth FILE] [--duration S] [--mode MODE] [--param NAME=VALUE]...
+[--lockstep [--lockstep-timeout S]]``
 
 SCENARIO is a built-in scenario name (``swerve sitl --list``) or a scenario file; default
 ``demo``. Endpoints default to ``tcpin:127.0.0.1:5760`` and ``udpout:127.0.0.1:14550`` (as
 ArduPilot SITL + MAVProxy give); any ``--mavlink`` replaces both. ``--speedup N`` runs sim time
 N x wall time; ``--speedup 0`` runs as fast as the machine allows. ``--duration`` is sim
-seconds (default: until SIGINT/SIGTERM). Once the endpoints are open one line goes to stdout::
+seconds (default: until SIGINT/SIGTERM). ``--lockstep``: vehicle time advances only when the
+companion has acknowledged the previous tick (see :mod:`fdm.sim`), so a flight's truth log is
+the same at any load and speedup; ``--speedup`` is then a cap. With no acknowledgement for
+``--lockstep-timeout`` wall seconds (default 60) the SITL warns and exits 1. Once the endpoints
+are open one line goes to
+stdout::
 
     swerve sitl: ready scenario=demo mavlink=tcpin:127.0.0.1:5760,udpout:127.0.0.1:14550 ...
 
@@ -53,6 +59,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=[],
         metavar="NAME=VALUE",
         help="set a parameter at start-up (repeatable)",
+    )
+    parser.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="advance vehicle time only when the companion acknowledges each tick "
+        "(SYSTEM_TIME, time_unix_usec 0); --speedup becomes a cap",
+    )
+    parser.add_argument(
+        "--lockstep-timeout",
+        type=float,
+        default=60.0,
+        metavar="S",
+        help="with --lockstep: stop (exit 1) after S wall seconds without an ack (default 60)",
     )
     parser.add_argument("--list", action="store_true", help="list built-in scenarios and exit")
 
@@ -114,6 +133,8 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"--speedup must be >= 0, got {args.speedup}")
         if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
             raise ValueError(f"--duration must be a positive number, got {args.duration}")
+        if not (math.isfinite(args.lockstep_timeout) and args.lockstep_timeout > 0):
+            raise ValueError(f"--lockstep-timeout must be > 0, got {args.lockstep_timeout}")
         mode = MODE_NUMBERS.get(args.mode.upper())
         if mode is None:
             raise ValueError(f"--mode {args.mode!r}: use one of {', '.join(MODE_NUMBERS)}")
@@ -154,6 +175,9 @@ def run(args: argparse.Namespace) -> int:
                 aircraft_path=args.aircraft_path,
                 start_mode=mode,
                 param_overrides=params,
+                lockstep=args.lockstep,
+                lockstep_timeout_s=args.lockstep_timeout,
+                on_warning=lambda text: print(f"swerve sitl: {text}", file=sys.stderr, flush=True),
             )
         except AircraftModelError as exc:
             print(f"swerve sitl: {exc}", file=sys.stderr)
@@ -164,7 +188,7 @@ def run(args: argparse.Namespace) -> int:
         speed = "max" if args.speedup == 0 or math.isinf(args.speedup) else f"{args.speedup:g}"
         print(
             f"swerve sitl: ready scenario={scenario.name} mavlink={','.join(endpoints.urls)} "
-            f"speedup={speed} sysid={sitl.system_id}",
+            f"speedup={speed} sysid={sitl.system_id}" + (" lockstep" if args.lockstep else ""),
             flush=True,
         )
         try:
@@ -182,7 +206,7 @@ def run(args: argparse.Namespace) -> int:
             f"rx={stats.messages} dropped={stats.dropped} garbage_bytes={stats.garbage_bytes}",
             file=sys.stderr,
         )
-        return 0
+        return 1 if sitl.lockstep_timed_out else 0
     finally:
         if sitl is not None:
             sitl.close()

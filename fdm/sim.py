@@ -20,6 +20,39 @@ clock; ``speedup <= 0`` (or ``inf``) means as fast as possible. When the machine
 the sim simply runs slower (lockstep, nothing is skipped); after a stall of more than 0.5 s
 wall the pacing re-anchors instead of bursting to catch up.
 
+Lockstep (``lockstep=True``, ``swerve sitl --lockstep``): vehicle time advances only when the
+companion has consumed the previous tick, so a scenario's truth log is the same byte for byte at
+any machine load and any speedup. The protocol:
+
+1. A *tick* is a control step at which GLOBAL_POSITION_INT goes out on some link (the
+   companion runs its loops once per GLOBAL_POSITION_INT, 10 Hz by default). After it the
+   SITL does not step on until some link acknowledges that vehicle time.
+2. The acknowledgement is SYSTEM_TIME with ``time_unix_usec = 0`` and ``time_boot_ms`` = the
+   tick's ``time_boot_ms`` (or later). SYSTEM_TIME because it is a standard message that a
+   real ArduPilot handles harmlessly: its ``handle_system_time_message`` only offers
+   ``time_unix_usec`` to the RTC, which rejects a time before its minimum (0 is 1970), and
+   ignores ``time_boot_ms``; TIMESYNC would instead make ArduPilot (and this SITL) answer
+   every tick. ``time_unix_usec = 0`` also keeps a real time source (MAVProxy's system_time
+   module sends the UNIX time) from being taken for an acknowledgement.
+3. While it waits the SITL reads its endpoints every millisecond of wall time and handles
+   everything that arrives at the tick's vehicle time, then steps on once acknowledged. The
+   companion sends its setpoints and mode requests for tick k before the ack of k on the
+   same socket (UDP on loopback and TCP keep one sender's order), so all of them are handled
+   at tick k, never later. The regular 30 Hz inbound poll goes on between ticks (it sees
+   only what is not tied to a tick: the companion's wall-clock heartbeats).
+4. Keep-alive: with no ack for ``lockstep_resend_s`` (0.5 s wall) the SITL sends the tick's
+   telemetry again (every stream with a rate, same ``time_boot_ms``). This is how a
+   companion that starts after the SITL (the SITL waits at t = 0 for the first ack) finds
+   the vehicle, and how a lost datagram is recovered; the companion ticks once per vehicle
+   time and re-acknowledges a repeat.
+5. Guard: with no ack for ``lockstep_timeout_s`` (wall) the SITL warns (``on_warning``) and
+   :meth:`run` returns with :attr:`lockstep_timed_out` set (``swerve sitl`` exits 1); it
+   never hangs. A stop request (signal) is seen while waiting.
+
+``speedup`` is then a cap: the SITL never runs faster than it, and slower whenever the
+companion takes longer. Nothing in the truth log comes from the wall clock (samples and events
+carry sim time; traffic reports and their noise come from sim time and the scenario's seed).
+
 Protocol timeouts of the embedded mission server (request retries, abandoned uploads) are
 measured on the *link clock* (wall time by default, injected), not sim time: they exist for
 the client on the other end of a socket, whose own timers run in wall time; at a speedup of
@@ -96,6 +129,10 @@ class Sitl:
         param_overrides: dict[str, float] | None = None,
         telemetry_rates_hz: dict[str, float] | None = None,
         traffic_rng=None,
+        lockstep: bool = False,
+        lockstep_timeout_s: float = 60.0,
+        lockstep_resend_s: float = 0.5,
+        on_warning: Callable[[str], None] | None = None,
     ) -> None:
         from fdm.aircraft import JSBSimAircraft
         from fdm.control import ControlParams, FlightController, FlightTarget
@@ -176,6 +213,14 @@ class Sitl:
         self._target = None
         self.handler_errors = 0
         self.messages_in = 0
+        self.lockstep = lockstep
+        self.lockstep_timeout_s = lockstep_timeout_s
+        self.lockstep_resend_s = lockstep_resend_s
+        self.on_warning = on_warning
+        self.lockstep_timed_out = False
+        self.lockstep_resends = 0
+        self._await_ms: int | None = None  # the tick (time_boot_ms) waiting for its ack
+        self._acked_ms = -1  # the latest vehicle time acknowledged
         if endpoints is not None:
             from fdm.endpoint import MavlinkEncoder
 
@@ -253,6 +298,9 @@ class Sitl:
         now = self.state.t_s
         for link, msg in self.endpoints.poll():
             self.messages_in += 1
+            if msg.get_type() == "SYSTEM_TIME" and msg.time_unix_usec == 0:
+                self._acked_ms = max(self._acked_ms, int(msg.time_boot_ms))  # a lockstep ack
+                continue
             try:
                 if msg.get_type() in _MISSION_TYPES and not CommandHandler.is_guided_item(msg):
                     replies = self.mission_server.handle(msg, self.link_clock())
@@ -274,11 +322,17 @@ class Sitl:
             self._link_streams[link] = sched
         return sched
 
+    def _tick_sent(self, names, t: float) -> None:
+        """Lockstep: GLOBAL_POSITION_INT went out at ``t``, so this is a tick to wait at."""
+        if self.lockstep and "GLOBAL_POSITION_INT" in names:
+            self._await_ms = int(round(t * 1000.0))  # its time_boot_ms
+
     def _send_telemetry(self, t: float, state, ap) -> None:
         due = self.scheduler.due(t)
         if not self._link_streams:
             for name in due:
                 self._broadcast(self.telemetry.build(name, t, state, ap))
+            self._tick_sent(due, t)
             return
         links = self.endpoints.links()
         live = set(links)
@@ -298,11 +352,15 @@ class Sitl:
                 for link in links:
                     if link not in self._link_streams:
                         link.send(blob)
+        if any(link not in self._link_streams for link in links):
+            self._tick_sent(due, t)
         for link, sched in self._link_streams.items():
-            for name in sched.due(t):
+            link_due = sched.due(t)
+            for name in link_due:
                 blob = data(name)
                 if blob is not None:
                     link.send(blob)
+            self._tick_sent(link_due, t)
 
     def _flush_events(self) -> None:
         for event in self.autopilot.drain_events():
@@ -388,6 +446,48 @@ class Sitl:
         for _ in range(steps):
             self.step()
 
+    def _resend_tick(self) -> None:
+        """Lockstep keep-alive: the current tick's telemetry again (same time_boot_ms)."""
+        self.lockstep_resends += 1
+        t, state, ap = self.state.t_s, self.state, self.autopilot
+        for name in self.scheduler.names():
+            if self.scheduler.rate_hz(name) > 0 or name == "GLOBAL_POSITION_INT":
+                self._broadcast(self.telemetry.build(name, t, state, ap))
+
+    def wait_for_ack(
+        self,
+        clock: Callable[[], float] = time.monotonic,
+        sleep: Callable[[float], None] = time.sleep,
+        should_stop: Callable[[], bool] = lambda: False,
+        poll_s: float = 0.001,
+    ) -> bool:
+        """Lockstep: handle inbound at the current tick until it is acknowledged (True), the
+        guard expires or ``should_stop()`` (False). No-op (True) when no tick is waiting."""
+        if self._await_ms is None or self.endpoints is None:
+            return True
+        start = last_send = clock()
+        while self._acked_ms < self._await_ms:
+            if should_stop():
+                return False
+            now = clock()
+            if now - start > self.lockstep_timeout_s:
+                self.lockstep_timed_out = True
+                if self.on_warning is not None:
+                    self.on_warning(
+                        f"lockstep: no acknowledgement of t={self._await_ms / 1000:.3f} s for "
+                        f"{self.lockstep_timeout_s:g} s of wall time; stopping"
+                    )
+                return False
+            if now - last_send >= self.lockstep_resend_s:
+                self._resend_tick()
+                last_send = now
+            self._handle_inbound()
+            self._flush_events()
+            if self._acked_ms < self._await_ms:
+                sleep(poll_s)
+        self._await_ms = None
+        return True
+
     def run(
         self,
         *,
@@ -397,11 +497,14 @@ class Sitl:
         sleep: Callable[[float], None] = time.sleep,
         should_stop: Callable[[], bool] = lambda: False,
     ) -> None:
-        """Run paced against ``clock`` until ``duration_s`` of sim time or ``should_stop()``."""
+        """Run paced against ``clock`` until ``duration_s`` of sim time or ``should_stop()``
+        (in lockstep also until the acknowledgement guard expires; see the module docstring)."""
         paced = speedup > 0 and math.isfinite(speedup)
         end_s = math.inf if duration_s is None else self.state.t_s + duration_s
         wall0, sim0 = clock(), self.state.t_s
         while self.state.t_s < end_s - 1e-9 and not should_stop():
+            if self.lockstep and not self.wait_for_ack(clock, sleep, should_stop):
+                break
             for _ in range(CONTROL_DIVIDER):
                 self.step()
             if not paced:

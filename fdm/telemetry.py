@@ -154,6 +154,7 @@ class StreamScheduler:
         (for a link that sets its own rates)."""
         other = StreamScheduler(self._defaults)
         for name in self._defaults:
+            other.set_rate(name, 0.0)
             other.set_rate(name, self.rate_hz(name), now_s)
         return other
 
@@ -165,13 +166,19 @@ class StreamScheduler:
         return 0.0 if interval <= 0.0 else 1.0 / interval
 
     def set_rate(self, name: str, rate_hz: float, now_s: float = 0.0) -> None:
+        """Stream ``name`` at ``rate_hz`` from ``now_s`` (<= 0 or non-finite: off). Asking
+        again for the rate a stream already has keeps its phase: a client that re-requests
+        its streams (after a link loss) neither gets an extra message nor shifts the stream."""
         if name not in self._defaults:
             raise ValueError(f"no stream for message {name!r}")
         if not math.isfinite(rate_hz) or rate_hz <= 0.0:
             self._interval[name] = 0.0
             self._next.pop(name, None)
         else:
-            self._interval[name] = 1.0 / rate_hz
+            interval = 1.0 / rate_hz
+            if self._interval.get(name) == interval and name in self._next:
+                return  # the same rate again (a re-request) keeps the stream's phase
+            self._interval[name] = interval
             self._next[name] = now_s
         self._earliest = min(self._next.values(), default=math.inf)
 
@@ -180,7 +187,10 @@ class StreamScheduler:
         self.set_rate(name, self._defaults[name], now_s)
 
     def due(self, t_s: float) -> list[str]:
-        """Names due now; each is rescheduled one interval later (no bursts after a stall)."""
+        """Names due now; each is rescheduled one interval later (no bursts after a stall).
+        Sim time is a sum of steps, so "now" is within 1 ns of the due time (a 10 Hz stream on
+        the 60 Hz steps goes out every 6th step, not sometimes the 7th)."""
+        t_s += 1e-9
         if t_s < self._earliest:
             return []
         out = []

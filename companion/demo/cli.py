@@ -1,8 +1,10 @@
-"""``swerve demo [SCENARIO] [--out DIR] [--speedup N] [--no-vo] [--list]``.
+"""``swerve demo [SCENARIO] [--out DIR] [--speedup N] [--lockstep] [--no-vo] [--list]``.
 
 Flies a scenario end to end — ``swerve sitl`` and ``swerve fly`` as separate processes on
 free loopback ports (see :mod:`companion.demo.run`) — then scores the SITL's truth log
 (:mod:`mission.scoring`) into ``DIR/summary.json`` and draws ``DIR/report.png``.
+``--lockstep`` flies both processes in lockstep (:mod:`fdm.sim`): the truth log is the same
+byte for byte in every run, at any machine load; ``--speedup`` is then a cap.
 
 Exit codes: 0 the mission completed with no loss of separation and no no-fly-zone
 incursion; 1 the flight failed (or was interrupted); 2 bad usage or input (e.g. a scenario
@@ -33,6 +35,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="demo-out", help="output directory (default: demo-out)")
     parser.add_argument(
         "--speedup", type=float, default=8.0, help="sim time per wall time (default: 8)"
+    )
+    parser.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="repeatable flight: vehicle time advances only as the companion acknowledges it "
+        "(the same truth log at any load; --speedup becomes a cap)",
     )
     parser.add_argument(
         "--no-vo", action="store_true", help="fly without the Velocity-Obstacle constraint"
@@ -91,7 +99,8 @@ def run(args: argparse.Namespace) -> int:
     paths = DemoPaths(Path(args.out))
     say = (lambda line: None) if args.quiet else (lambda line: print(line, file=sys.stderr))
     say(
-        f"swerve demo: flying {scenario.name!r} at {args.speedup:g}x "
+        f"swerve demo: flying {scenario.name!r} at {args.speedup:g}x"
+        f"{' (cap, lockstep)' if args.lockstep else ''} "
         f"({'no VO' if args.no_vo else 'with VO'}), output in {paths.out_dir}/"
     )
     outcome = fly_scenario(
@@ -102,6 +111,7 @@ def run(args: argparse.Namespace) -> int:
         duration_s=scenario.duration_s,
         use_vo=not args.no_vo,
         progress=say,
+        lockstep=args.lockstep,
     )
     # the flight is over: a further Ctrl-C must not cut the summary and report short
     signal.signal(signal.SIGINT, signal.SIG_IGN)

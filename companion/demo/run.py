@@ -14,6 +14,12 @@ The companion starts first (``--preplan``: it plans its initial path from the sc
 start before connecting), the SITL once the companion says its path is ready. The flight
 ends when the companion exits (it hands back at the last waypoint), when the
 SITL reaches the scenario's duration and exits, or at the wall-clock limit.
+
+With ``lockstep`` both get ``--lockstep`` (:mod:`fdm.sim`): vehicle time advances only as the
+companion acknowledges it, the speedup is a cap, and the flight — its truth log byte for
+byte — is the same at any machine load. The SITL then holds at the tick after the hand-back
+until it is stopped, so the truth log ends at the same vehicle time in every run. The wall
+limit allows for running slower than the speedup.
 """
 
 from __future__ import annotations
@@ -205,6 +211,7 @@ def fly_scenario(
     wall_limit_s: float | None = None,
     progress: Callable[[str], None] | None = None,
     poll_s: float = 0.5,
+    lockstep: bool = False,
 ) -> FlightOutcome:
     """Fly ``scenario_ref`` with a SITL and a companion process; return how it ended.
 
@@ -241,8 +248,13 @@ def fly_scenario(
     )
     if not use_vo:
         fly_cmd.append("--no-vo")
+    if lockstep:
+        sitl_cmd.append("--lockstep")
+        fly_cmd.append("--lockstep")
     if wall_limit_s is None:
         wall_limit_s = 30.0 + 2.0 * duration_s / max(speedup, 1e-3)
+        if lockstep:  # as fast as the companion and the machine allow, up to the speedup
+            wall_limit_s = max(wall_limit_s, 60.0 + duration_s)
     t0 = time.monotonic()
     fly = _start(fly_cmd, paths.fly_log)
     sitl = None

@@ -101,6 +101,7 @@ def fly(args) -> int:  # noqa: C901 - linear start-up sequence
                 kappa_max_per_m=1.0 / settings.min_turn_radius_m,
             ),
             replan_period_s=args.replan_period,
+            lockstep=getattr(args, "lockstep", False),
         )
         link_config = LinkConfig(sysid=args.sysid)
     except ValueError as exc:
@@ -113,7 +114,8 @@ def fly(args) -> int:  # noqa: C901 - linear start-up sequence
     options = PlannerOptions(
         use_vo=not args.no_vo,
         seed=args.seed,
-        deadline_s=args.planner_deadline if args.planner_deadline > 0 else None,
+        # lockstep: decisions must not depend on the machine's speed, so no wall-clock stop
+        deadline_s=None if config.lockstep or args.planner_deadline <= 0 else args.planner_deadline,
         offline_evals=args.offline_evals,
     )
     prebuilt = None

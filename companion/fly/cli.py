@@ -105,10 +105,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "zones, 1 s at 5000)",
     )
     a(
+        "--lockstep",
+        action="store_true",
+        help="the SITL runs lockstep (swerve sitl --lockstep): acknowledge every vehicle time "
+        "after sending its setpoints, wait for each replan at its vehicle time, no planner "
+        "deadline (the evaluation budget bounds a replan): the same flight at any load",
+    )
+    a(
         "--planner-deadline",
         type=float,
         default=0.05,
-        help="hard wall-clock stop per replan, s (default 0.05; 0 = none)",
+        help="hard wall-clock stop per replan, s (default 0.05; 0 = none; off with --lockstep)",
     )
 
 

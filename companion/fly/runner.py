@@ -37,6 +37,24 @@ A vehicle-time jump backwards (autopilot reboot) resets the schedules and the pl
 plan from wherever the aircraft is; no setpoints until it is there). The takeover rules apply
 as ever: a rebooted autopilot is not in GUIDED, so the companion waits for GUIDED.
 
+Lockstep (``FlyConfig.lockstep``, ``swerve fly --lockstep``; the SITL side and the message are
+described in :mod:`fdm.sim`): the vehicle waits at every GLOBAL_POSITION_INT until the
+companion acknowledges it, so the companion's decisions must not depend on wall time either.
+At each new vehicle time the runner
+- applies the replan due then, waiting for the worker if it is not back yet (at most
+  ``lockstep_wait_s`` wall, after which it is ``late`` as above), so a result is never late
+  just because the machine is busy — with the optimiser's wall-clock deadline off
+  (``swerve fly --lockstep`` sets it so; the evaluation budget bounds each replan), the same
+  flight gives the same paths;
+- then sends its setpoints and mode requests, and last the acknowledgement
+  (:class:`companion.commands.LockstepAck`, the tick's time_boot_ms) on the same link, so the
+  SITL has everything for tick k before it steps past k;
+- a repeat of a vehicle time already ticked (the SITL's keep-alive) is acknowledged again,
+  not ticked again; with nothing new for ``lockstep_resend_s`` wall the last acknowledgement
+  is sent again (a lost datagram must not stall the flight);
+- once the hand-back is done nothing more is ticked or acknowledged, so the vehicle stops at
+  the same vehicle time in every run.
+
 Planner log (one JSON line per applied replan): ``t_s`` (vehicle time it was asked for),
 ``applied_t_s``, ``latency_ms`` (wall), ``late``, ``feasible``, ``cost``, ``intruders``
 (considered), ``leg``, ``complete``, the planner's own fields (``accepted``, ``flags``, ...) and,
@@ -49,14 +67,14 @@ from __future__ import annotations
 import math
 import sys
 import threading
-from collections import Counter
+from collections import Counter, deque
 from dataclasses import dataclass, field
 from typing import IO, TYPE_CHECKING
 
 import numpy as np
 
 from companion import encode
-from companion.commands import Command, ModeRequest
+from companion.commands import Command, LockstepAck, ModeRequest
 from companion.decode import CommandAck, TrafficReport, VehicleMode, VehicleTimeReset
 from companion.fly.replanner import PlanOutcome, PlanSource
 from companion.fly.worker import PlannerWorker
@@ -84,6 +102,9 @@ class FlyConfig:
     status_period_s: float = 1.0
     overdue_s: float = 1.0  # wall seconds after which a running replan is logged as overdue
     path_log_m: float = 25.0  # spacing of the path points logged when the path changes
+    lockstep: bool = False  # acknowledge every vehicle time; wait for replans (module doc)
+    lockstep_wait_s: float = 50.0  # wall seconds a lockstep tick waits for its replan at most
+    lockstep_resend_s: float = 0.5  # wall seconds of silence before the last ack is resent
 
     def __post_init__(self) -> None:
         if not self.replan_period_s > 0:
@@ -140,7 +161,11 @@ class Runner:
         self.table = None
         self.outcome: PlanOutcome | None = None
         self.last_replan_ms: float | None = None
-        self.setpoint_times_s: list[float] = []
+        # vehicle times of the latest setpoints (bounded: the companion may fly for hours)
+        self.setpoint_times_s: deque[float] = deque(maxlen=1024)
+        self._ticked_s: float | None = None  # lockstep: the latest vehicle time ticked
+        self._acked_ms: int | None = None
+        self._last_ack_wall = -math.inf
         self._pending = None  # a finished job waiting for its vehicle time
         self._job_time_s: float | None = None
         self._overdue_logged = False
@@ -165,9 +190,25 @@ class Runner:
 
     # -- values from the vehicle ------------------------------------------------------------
     def handle(self, value) -> None:
-        """Take one decoded value; a new state runs the loops."""
-        if self._take(value, live=True):
+        """Take one decoded value; a new state runs the loops (in lockstep: a new vehicle
+        time, then acknowledged)."""
+        if not self._take(value, live=True):
+            return
+        if not self.config.lockstep:
             self.tick(value.time_s)
+            return
+        if self.done:
+            return  # handed back: the vehicle stops here, the same in every run
+        if self._ticked_s is None or value.time_s > self._ticked_s:
+            self._ticked_s = value.time_s
+            self.tick(value.time_s)
+        self._ack(value.time_s)
+
+    def _ack(self, time_s: float) -> None:
+        self._acked_ms = int(round(time_s * 1000.0))
+        self._send(LockstepAck(self._acked_ms))
+        self._last_ack_wall = self.link.clock()
+        self.counters["lockstep_acks"] += 1
 
     def _take(self, value, live: bool) -> bool:
         """Observe ``value``; True when it is a new state (the loops are due)."""
@@ -196,6 +237,7 @@ class Runner:
         self._next_plan_s = self._next_status_s = -math.inf
         self._pending = None
         self._job_time_s = None
+        self._ticked_s = None
         self.setpoints.reset()
         # the aircraft may be anywhere now: plan afresh from where it is (no path until then);
         # during start-up there was no planner running yet
@@ -222,6 +264,10 @@ class Runner:
                 self.counters["replans_stale"] += 1
         if self._pending is None and self._job_time_s is not None:
             self._pending = worker.poll()
+            due = self._job_time_s + self.config.replan_period_s
+            if self._pending is None and self.config.lockstep and now_s >= due - 5e-4:
+                # the vehicle waits for us: the replan is applied at its vehicle time
+                self._pending = worker.wait(self.config.lockstep_wait_s)
             if self._pending is None and worker.busy_for_s() > self.config.overdue_s:
                 if not self._overdue_logged:
                     self._overdue_logged = True
@@ -355,6 +401,14 @@ class Runner:
             self.step(poll_s)
             if self.link.tlog is not None:
                 self.link.tlog.flush()
+            if (
+                self.config.lockstep
+                and self._acked_ms is not None
+                and self.link.clock() - self._last_ack_wall >= self.config.lockstep_resend_s
+            ):
+                self._send(LockstepAck(self._acked_ms))  # keep-alive: a lost ack must not stall
+                self._last_ack_wall = self.link.clock()
+                self.counters["lockstep_ack_resends"] += 1
 
     def step(self, timeout_s: float = 0.0) -> None:
         """Take what the link has (waiting at most ``timeout_s``), value by value."""
