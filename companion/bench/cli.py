@@ -1,9 +1,9 @@
-"""``swerve bench nurbs|optimizer|planner|sitl [--json] [--quick]``.
+"""``swerve bench nurbs|optimizer|planner|sitl|soak [--json] [--quick] [--duration-s S]``.
 
 Each benchmark module exposes ``run(quick: bool) -> dict`` returning one JSON-able object
 (figures plus the anchor measured in the same run) and ``describe(result) -> str`` for people.
 ``--quick`` shrinks the workload so tests can check the plumbing; figures quoted anywhere come
-from full runs.
+from full runs. ``--duration-s`` is the soak's vehicle time (:mod:`companion.bench.soak`).
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ BENCHES: dict[str, str] = {
     "optimizer": "companion.bench.optimizer",
     "planner": "companion.bench.planner",
     "sitl": "fdm.bench",
+    "soak": "companion.bench.soak",
 }
 
 
@@ -27,6 +28,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("which", choices=sorted(BENCHES), help="which benchmark")
     parser.add_argument("--json", action="store_true", help="print one JSON object only")
     parser.add_argument("--quick", action="store_true", help="tiny workload (plumbing check)")
+    parser.add_argument(
+        "--duration-s",
+        type=float,
+        default=None,
+        metavar="S",
+        help="soak only: vehicle seconds to fly (default 3600; 120 with --quick)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -37,7 +45,16 @@ def run(args: argparse.Namespace) -> int:
         return 2
     if not args.json:
         print(f"swerve bench {args.which}: running ...", file=sys.stderr)
-    result = module.run(quick=args.quick)
+    extra = {}
+    if args.duration_s is not None:
+        if args.which != "soak":
+            print("swerve bench: --duration-s is for the soak only", file=sys.stderr)
+            return 2
+        if not args.duration_s > 0:
+            print(f"swerve bench: --duration-s must be > 0, got {args.duration_s}", file=sys.stderr)
+            return 2
+        extra["duration_s"] = args.duration_s
+    result = module.run(quick=args.quick, **extra)
     if args.json:
         print(json.dumps(result, sort_keys=True))
     else:
