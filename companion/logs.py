@@ -20,7 +20,14 @@ import struct
 from pathlib import Path
 from typing import IO
 
-__all__ = ["PlannerLog", "TlogWriter", "read_planner_log", "read_tlog", "status_line"]
+__all__ = [
+    "PlannerLog",
+    "TlogWriter",
+    "audit_tlog",
+    "read_planner_log",
+    "read_tlog",
+    "status_line",
+]
 
 _STAMP = struct.Struct(">Q")
 
@@ -84,6 +91,47 @@ def read_tlog(path: str | Path):
     finally:
         conn.close()
     return out
+
+
+def audit_tlog(path: str | Path) -> dict:
+    """Read a whole .tlog with pymavlink (the soak's "data lost" check): ``frames`` (valid),
+    ``bad`` (BAD_DATA), ``complete`` (no bad frame and every byte consumed) and
+    ``setpoint_times_s``: the vehicle time of each guided setpoint the companion sent (the
+    time_boot_ms of the latest autopilot GLOBAL_POSITION_INT before it)."""
+    from pymavlink import mavutil
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+    setpoints = (mavlink.MAV_CMD_DO_REPOSITION, mavlink.MAV_CMD_GUIDED_CHANGE_HEADING)
+    conn = mavutil.mavlink_connection(
+        str(path), dialect="ardupilotmega", robust_parsing=True, notimestamps=False
+    )
+    frames = bad = 0
+    t_vehicle = None
+    times: list[float] = []
+    try:
+        while True:
+            msg = conn.recv_msg()
+            if msg is None:
+                break
+            kind = msg.get_type()
+            if kind == "BAD_DATA":
+                bad += 1
+                continue
+            frames += 1
+            if kind == "GLOBAL_POSITION_INT" and msg.get_srcComponent() == 1:
+                t_vehicle = msg.time_boot_ms * 1e-3
+            elif kind == "COMMAND_INT" and msg.command in setpoints and t_vehicle is not None:
+                times.append(t_vehicle)
+        consumed = conn.f.tell()
+    finally:
+        conn.close()
+    size = Path(path).stat().st_size
+    return {
+        "frames": frames,
+        "bad": bad,
+        "complete": bad == 0 and consumed == size,
+        "setpoint_times_s": times,
+    }
 
 
 def _clean(value):

@@ -167,40 +167,16 @@ def _stop(proc: subprocess.Popen, timeout_s: float = 30.0) -> int:
 
 
 def _tlog_check(path: Path) -> dict:
-    """Parse the whole tlog with pymavlink: frames, BAD_DATA, setpoint vehicle times."""
-    from pymavlink import mavutil
-    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+    """The tlog parsed to its end (:func:`companion.logs.audit_tlog`) and the setpoint gaps."""
+    from companion.logs import audit_tlog
 
-    setpoints = (mavlink.MAV_CMD_DO_REPOSITION, mavlink.MAV_CMD_GUIDED_CHANGE_HEADING)
-    conn = mavutil.mavlink_connection(
-        str(path), dialect="ardupilotmega", robust_parsing=True, notimestamps=False
-    )
-    frames = bad = 0
-    t_vehicle = None
-    sp: list[float] = []
-    try:
-        while True:
-            msg = conn.recv_msg()
-            if msg is None:
-                break
-            kind = msg.get_type()
-            if kind == "BAD_DATA":
-                bad += 1
-                continue
-            frames += 1
-            if kind == "GLOBAL_POSITION_INT" and msg.get_srcComponent() == 1:
-                t_vehicle = msg.time_boot_ms * 1e-3
-            elif kind == "COMMAND_INT" and msg.command in setpoints and t_vehicle is not None:
-                sp.append(t_vehicle)
-        consumed = conn.f.tell()
-    finally:
-        conn.close()
-    size = path.stat().st_size
+    audit = audit_tlog(path)
+    sp = audit["setpoint_times_s"]
     gaps = np.diff(np.array(sp)) if len(sp) > 1 else np.array([math.inf])
     return {
-        "tlog_frames": frames,
-        "tlog_bad": bad,
-        "tlog_complete": bad == 0 and consumed == size,
+        "tlog_frames": audit["frames"],
+        "tlog_bad": audit["bad"],
+        "tlog_complete": audit["complete"],
         "setpoints": len(sp),
         "max_setpoint_gap_s": round(float(gaps.max()), 3),
     }

@@ -1,5 +1,10 @@
 """Flight-test harness for `swerve fly` against `swerve sitl`: real processes over loopback UDP on
-free ports, cleaned up by PID even on failure; tlog analysis on vehicle time."""
+free ports, cleaned up by PID even on failure; tlog analysis on vehicle time.
+
+Flights are lockstep by default (both processes get ``--lockstep``: the same flight at any
+machine load, ``speedup`` a cap); ``Flight(..., lockstep=False)`` flies free-running, paced by
+the wall clock — for what lockstep cannot show (the aircraft flying on without its companion)
+and to keep the real-time path tested."""
 
 from __future__ import annotations
 
@@ -35,11 +40,19 @@ class Flight:
     """One SITL + one companion. Use as a context manager: every process it started is
     terminated (then killed) by PID on exit, whatever happened."""
 
-    def __init__(self, workdir: Path, scenario: str, speedup: float = 10.0, gcs: bool = False):
+    def __init__(
+        self,
+        workdir: Path,
+        scenario: str,
+        speedup: float = 10.0,
+        gcs: bool = False,
+        lockstep: bool = True,
+    ):
         self.dir = Path(workdir)
         self.dir.mkdir(parents=True, exist_ok=True)
         self.scenario = scenario
         self.speedup = speedup
+        self.lockstep = lockstep
         self.port = free_udp_port()
         self.gcs_port = free_udp_port() if gcs else None
         self.truth = self.dir / "truth.jsonl"
@@ -76,6 +89,8 @@ class Flight:
         args += ["--speedup", str(self.speedup), "--truth", str(self.truth)]
         if duration_s is not None:
             args += ["--duration", str(duration_s)]
+        if self.lockstep:
+            args.append("--lockstep")
         self.sitl = self._spawn(args, "sitl")
 
     def start_fly(self, *extra: str, port: int | None = None) -> None:
@@ -87,6 +102,7 @@ class Flight:
             str(self.dir),
             "--heartbeat-timeout",
             "30",
+            *(["--lockstep"] if self.lockstep else []),
             *extra,
         ]
         self.fly = self._spawn(args, "fly")

@@ -154,7 +154,8 @@ def test_gcs_mode_change_stops_setpoints_and_guided_resumes_them(tmp_path):
 
 
 def test_killed_companion_leaves_the_aircraft_loitering(tmp_path):
-    with Flight(tmp_path, "empty-leg", speedup=SPEEDUP) as f:
+    # free-running: in lockstep vehicle time stops with the companion, by design
+    with Flight(tmp_path, "empty-leg", speedup=SPEEDUP, lockstep=False) as f:
         f.start_sitl(duration_s=900)
         f.start_fly("--scenario", "empty-leg", "--takeover")
         assert wait_for(lambda: f.tlog.exists() and len(setpoint_vehicle_times(f.tlog)) > 50, 90)
@@ -177,7 +178,9 @@ def test_killed_companion_leaves_the_aircraft_loitering(tmp_path):
 def test_setpoint_stream_has_no_gap_over_half_a_second_in_a_crowded_flight(tmp_path):
     started = time.monotonic()
     # the first 160 s hold the encounters (head-on, crossings, the zones of legs 1 and 2)
-    with Flight(tmp_path, "crowded", speedup=5.0) as f:
+    # THE free-running flight test: the real-time path (wall-clock pacing, the planner's
+    # deadline, replans racing the setpoint loop) must keep its setpoint stream on its own
+    with Flight(tmp_path, "crowded", speedup=5.0, lockstep=False) as f:
         f.start_sitl(duration_s=160)
         # a small offline budget so the companion is flying before the first encounters
         f.start_fly("--scenario", "crowded", "--takeover", "--offline-evals", "5000")

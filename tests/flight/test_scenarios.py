@@ -1,5 +1,7 @@
 """Every built-in scenario flown end to end through ``swerve demo`` (real ``swerve sitl`` and
-``swerve fly`` processes over loopback UDP), scored from the SITL's truth log.
+``swerve fly`` processes over loopback UDP), scored from the SITL's truth log. The demos fly
+``--lockstep`` (the same flight whatever else the machine is doing;
+``SWERVE_FLIGHT_LOCKSTEP=0`` flies them free-running).
 
 The demos run two at a time (the machine has two cores) from one module-scoped fixture; each
 parametrised test waits for its own scenario's result and asserts on its ``summary.json``:
@@ -29,6 +31,7 @@ pytestmark = pytest.mark.flight
 
 SPEEDUP = float(os.environ.get("SWERVE_FLIGHT_SPEEDUP", "8"))
 PARALLEL = int(os.environ.get("SWERVE_FLIGHT_PARALLEL", "2"))
+LOCKSTEP = os.environ.get("SWERVE_FLIGHT_LOCKSTEP", "1") != "0"  # repeatable at any load
 SCENARIOS = builtin_names()
 
 
@@ -47,6 +50,7 @@ def _fly(name: str, out: Path) -> dict:
         "--speedup",
         f"{SPEEDUP:g}",
         "--quiet",
+        *(["--lockstep"] if LOCKSTEP else []),
     ]
     proc = subprocess.Popen(
         cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True
