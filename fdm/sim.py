@@ -17,7 +17,7 @@ SET_MESSAGE_INTERVAL / REQUEST_DATA_STREAM gets its own, as each ArduPilot chann
 
 Pacing (:meth:`Sitl.run`): sim time advances ``speedup`` times faster than the injected wall
 clock; ``speedup <= 0`` (or ``inf``) means as fast as possible. When the machine cannot keep up
-the sim simply runs slower (lockstep, nothing is skipped); after a stall of more than 0.5 s
+the sim simply runs slower (every step is taken, nothing is skipped); after a stall of more than 0.5 s
 wall the pacing re-anchors instead of bursting to catch up.
 
 Lockstep (``lockstep=True``, ``swerve sitl --lockstep``): vehicle time advances only when the

@@ -116,3 +116,37 @@ def test_no_ack_stops_the_run_after_the_guard(sitl_and_peer):
     assert not thread.is_alive()
     assert sitl.lockstep_timed_out and sitl.state.t_s == 0.0
     assert warnings and "no acknowledgement" in warnings[0]
+
+
+def test_a_stream_re_requested_at_its_rate_keeps_its_phase():
+    from fdm.telemetry import StreamScheduler
+
+    sched = StreamScheduler({"GLOBAL_POSITION_INT": 10.0})
+    steps = [k / 60.0 for k in range(61)]
+    due = [t for t in steps[:13] if sched.due(t)]
+    sched.set_rate("GLOBAL_POSITION_INT", 10.0, now_s=steps[13])  # a re-request, same rate
+    due += [t for t in steps[13:] if sched.due(t)]
+    # exactly every 6th 60 Hz step (0.1 s), no extra message and no shift after the request
+    assert [round(t * 60) for t in due] == list(range(0, 61, 6))
+    sched.set_rate("GLOBAL_POSITION_INT", 5.0, now_s=1.0)  # a new rate starts now
+    assert sched.due(1.0 + 1 / 60) == ["GLOBAL_POSITION_INT"]
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["sitl", "head-on", "--lockstep", "--lockstep-timeout", "0"],
+        ["sitl", "head-on", "--lockstep", "--lockstep-timeout", "nan"],
+        ["bench", "planner", "--duration-s", "10"],
+        ["bench", "soak", "--duration-s", "-5"],
+    ],
+)
+def test_bad_lockstep_and_soak_options_exit_2(argv):
+    import subprocess
+    import sys
+
+    proc = subprocess.run(
+        [sys.executable, "-m", "companion", *argv], capture_output=True, text=True, timeout=60
+    )
+    assert proc.returncode == 2, proc.stderr
+    assert "--lockstep-timeout" in proc.stderr or "--duration-s" in proc.stderr
