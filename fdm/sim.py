@@ -1,4 +1,4 @@
-"""The SITL lockstep runner: JSBSim + autopilot emulator + telemetry + traffic + truth log.
+"""The SITL runner, paced or lockstep: JSBSim + autopilot emulator + telemetry + traffic + truth.
 
 Inputs: a :class:`mission.scenario.Scenario`, optional MAVLink endpoints
 (:class:`fdm.endpoint.EndpointSet`), an optional truth log writer, and for :meth:`Sitl.run`
@@ -17,8 +17,8 @@ SET_MESSAGE_INTERVAL / REQUEST_DATA_STREAM gets its own, as each ArduPilot chann
 
 Pacing (:meth:`Sitl.run`): sim time advances ``speedup`` times faster than the injected wall
 clock; ``speedup <= 0`` (or ``inf``) means as fast as possible. When the machine cannot keep up
-the sim simply runs slower (every step is taken, nothing is skipped); after a stall of more than 0.5 s
-wall the pacing re-anchors instead of bursting to catch up.
+the sim simply runs slower (every step is taken, nothing is skipped); after a stall of more than
+0.5 s wall the pacing re-anchors instead of bursting to catch up.
 
 Lockstep (``lockstep=True``, ``swerve sitl --lockstep``): vehicle time advances only when the
 companion has consumed the previous tick, so a scenario's truth log is the same byte for byte at
