@@ -386,7 +386,10 @@ class Sitl:
 
     def _control_step(self) -> None:
         self._control_steps += 1
-        if self.endpoints is not None and self._control_steps % POLL_DIVIDER == 1:
+        # lockstep: t = 0 goes only to the peers known when the endpoints opened (a UDP peer
+        # heard during start-up would make the first traffic reports arrive in some runs only)
+        first = self.lockstep and self._control_steps == 1
+        if self.endpoints is not None and self._control_steps % POLL_DIVIDER == 1 and not first:
             self._handle_inbound()
         ap = self.autopilot
         if self._control_steps % NAV_DIVIDER == 1 or self._demand is None:
