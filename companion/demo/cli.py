@@ -1,5 +1,5 @@
-"""``swerve demo [SCENARIO] [--out DIR] [--speedup N] [--no-vo] [--list] [--signing-key FILE]
-[--no-signing] [--allow-unsigned LIST]``.
+"""``swerve demo [SCENARIO] [--out DIR] [--speedup N] [--lockstep] [--no-vo] [--list]
+[--signing-key FILE] [--no-signing] [--allow-unsigned LIST]``.
 
 Flies a scenario end to end — ``swerve sitl`` and ``swerve fly`` as separate processes on
 free loopback ports (see :mod:`companion.demo.run`) — then scores the SITL's truth log
@@ -11,6 +11,8 @@ INPUT_COUNTER_KEYS`).
 The link between the two is signed (MAVLink 2): with ``--signing-key FILE`` by that key,
 otherwise by a fresh random key written to ``DIR/signing.key`` (mode 0600) for this flight;
 ``--no-signing`` flies the link unsigned. ``--allow-unsigned`` goes to both processes.
+``--lockstep`` flies both processes in lockstep (:mod:`fdm.sim`): the truth log is the same
+byte for byte in every run, at any machine load; ``--speedup`` is then a cap.
 
 Exit codes: 0 the mission completed with no loss of separation and no no-fly-zone
 incursion; 1 the flight failed (or was interrupted); 2 bad usage or input (e.g. a scenario
@@ -41,6 +43,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default="demo-out", help="output directory (default: demo-out)")
     parser.add_argument(
         "--speedup", type=float, default=8.0, help="sim time per wall time (default: 8)"
+    )
+    parser.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="repeatable flight: vehicle time advances only as the companion acknowledges it "
+        "(the same truth log at any load; --speedup becomes a cap)",
     )
     parser.add_argument(
         "--no-vo", action="store_true", help="fly without the Velocity-Obstacle constraint"
@@ -153,7 +161,8 @@ def run(args: argparse.Namespace) -> int:
         return 2
     say = (lambda line: None) if args.quiet else (lambda line: print(line, file=sys.stderr))
     say(
-        f"swerve demo: flying {scenario.name!r} at {args.speedup:g}x "
+        f"swerve demo: flying {scenario.name!r} at {args.speedup:g}x"
+        f"{' (cap, lockstep)' if args.lockstep else ''} "
         f"({'no VO' if args.no_vo else 'with VO'}), output in {paths.out_dir}/"
     )
     outcome = fly_scenario(
@@ -166,6 +175,7 @@ def run(args: argparse.Namespace) -> int:
         progress=say,
         signing_key=key_file,
         allow_unsigned=args.allow_unsigned,
+        lockstep=args.lockstep,
     )
     # the flight is over: a further Ctrl-C must not cut the summary and report short
     signal.signal(signal.SIGINT, signal.SIG_IGN)
