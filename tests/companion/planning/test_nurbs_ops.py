@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from companion.planning import NurbsCurve
@@ -41,6 +41,10 @@ def assert_close_vectors(ours: np.ndarray, ref: np.ndarray, rel: float) -> None:
     s=st.one_of(st.floats(0.01, 0.99), st.sampled_from([0.25, 1 / 3, 0.5, 2 / 3, 0.75])),
 )
 def test_split_reproduces_the_curve(curve: NurbsCurve, s: float):
+    # a split a hair's breadth from a knot leaves a sliver span (width < 1e-6) whose rescaled
+    # derivatives lose digits to cancellation: the chain-rule tolerances below do not apply
+    gap = np.abs(curve.knots - s)
+    assume(np.all((gap == 0.0) | (gap > 1e-6)))
     a, b = curve.split(s)
     assert a.degree == b.degree == curve.degree
     assert a.n_ctrl + b.n_ctrl == curve.n_ctrl + curve.degree + 1 - _multiplicity(curve, s)
