@@ -27,7 +27,17 @@ no_fly_zones [{circle: {north_m, east_m, radius_m}} | {polygon: [[n, e], ...]}],
 [{icao, callsign, appear_s=0, disappear_s=null, start {north_m, east_m, alt_m}, velocity
 {north_m_s, east_m_s, up_m_s=0} | track [...]}], sensing {range_m=1500, adsb_rate_hz=2,
 position_noise_m=0, velocity_noise_m_s=0, latency_s=0, dropout_prob=0, seed=0}, wind
-{north_m_s=0, east_m_s=0}, duration_s, separation_band_m=30, description (free text).
+{north_m_s=0, east_m_s=0}, duration_s, separation_band_m=30, description (free text),
+faults (optional, below).
+
+``faults:`` (optional; times are sim seconds from the start, windows ``{start_s, duration_s}``
+with ``start_s`` inside the flight): seed (default ``sensing.seed``: the random draws of the
+link impairment), link {loss, delay_s, jitter_s, duplicate, reorder (both directions),
+to_vehicle {same keys}, from_vehicle {same keys} (override per direction), blackouts [windows]},
+adsb_dropouts [{icao (a traffic icao, or all; default all), start_s, duration_s}], gps_glitch
+{start_s, duration_s, north_m, east_m}, autopilot_reboot {at_s}, companion_kill {at_s,
+restart_after_s=null}. The SITL applies all but the companion kill (:mod:`fdm.faults`); the
+demo orchestrator applies that (:mod:`companion.demo.run`).
 """
 
 from __future__ import annotations
@@ -39,6 +49,7 @@ from mission.scenario_schema import parse_scenario, parse_scenario_text
 from mission.scenario_types import (
     SCENARIO_VERSION,
     AircraftSpec,
+    FaultsSpec,
     Scenario,
     ScenarioError,
     ScenarioWaypoint,
@@ -60,6 +71,7 @@ __all__ = [
     "TrafficSpec",
     "SensingSpec",
     "WindSpec",
+    "FaultsSpec",
     "Scenario",
     "load_scenario",
     "load_builtin",

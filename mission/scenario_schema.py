@@ -5,7 +5,8 @@ in errors and the directory that resolves a relative ``mission_file``. Output: a
 :class:`mission.scenario_types.Scenario`. Stateless. Rejects unknown keys, missing required
 fields, wrong types, NaN/inf, out-of-range values (negative radii, speeds, rates), polygons
 with fewer than 3 points or crossing edges, traffic with no (or two) motions, missions with
-fewer than 2 waypoints, zones containing a waypoint and unsupported versions, raising
+fewer than 2 waypoints, zones containing a waypoint, fault windows outside the flight or
+naming an unknown intruder, and unsupported versions, raising
 :class:`ScenarioError` whose message names the file and the field path. The keys and their
 defaults are listed in :mod:`mission.scenario`.
 """
@@ -24,11 +25,19 @@ from mission.scenario_types import (
     DEFAULT_ACCEPTANCE_RADIUS_M,
     MAX_INTRUDER_SPEED_M_S,
     SCENARIO_VERSION,
+    AdsbDropout,
     AircraftSpec,
+    AutopilotReboot,
+    CompanionKill,
+    FaultsSpec,
+    GpsGlitch,
+    LinkFaults,
+    LinkImpairment,
     Scenario,
     ScenarioError,
     ScenarioWaypoint,
     SensingSpec,
+    TimeWindow,
     TrackPoint,
     TrafficSpec,
     WindSpec,
@@ -117,6 +126,12 @@ class _V:
             raise self.fail(field, f"must be {'<' if hi_open else '<='} {hi:g}, got {x:g}")
         return x
 
+    def probability(self, value: Any, field: str) -> float:
+        x = self.number(value, field)
+        if not 0.0 <= x <= 1.0:
+            raise self.fail(field, f"must be in [0, 1], got {x:g}")
+        return x
+
     def positive(self, value: Any, field: str) -> float:
         return self.number(value, field, lo=0.0, lo_open=True)
 
@@ -168,6 +183,7 @@ _TOP_KEYS = {
     "wind",
     "duration_s",
     "separation_band_m",
+    "faults",
 }
 _TOP_REQUIRED = {"version", "name", "origin", "aircraft", "altitude_m", "duration_s"}
 
@@ -388,6 +404,99 @@ def _wind(v: _V, raw: Any) -> WindSpec:
     )
 
 
+_IMPAIRMENT_KEYS = ("loss", "delay_s", "jitter_s", "duplicate", "reorder")
+_MAX_DELAY_S = 10.0
+
+
+def _impairment(v: _V, d: dict, field: str, base: LinkImpairment) -> LinkImpairment:
+    """The impairment keys of mapping ``d`` (validated at ``field``) over ``base``."""
+    values = dict(vars(base))
+    for key in _IMPAIRMENT_KEYS:
+        if d.get(key) is None:
+            continue
+        f = _join(field, key)
+        if key in ("delay_s", "jitter_s"):
+            values[key] = v.number(d[key], f, lo=0.0, hi=_MAX_DELAY_S)
+        else:
+            values[key] = v.probability(d[key], f)
+    return LinkImpairment(**values)
+
+
+def _window(v: _V, raw: Any, field: str, extra: set[str], duration_s: float) -> dict:
+    """A mapping with ``start_s`` (in [0, the flight's duration)) and ``duration_s`` (> 0)
+    plus the ``extra`` keys; returns the mapping with ``window`` set to the TimeWindow."""
+    d = v.mapping(raw, field, {"start_s", "duration_s"} | extra, {"start_s", "duration_s"})
+    start = v.number(d["start_s"], field + ".start_s", lo=0.0, hi=duration_s, hi_open=True)
+    length = v.positive(d["duration_s"], field + ".duration_s")
+    return {**d, "window": TimeWindow(start, length)}
+
+
+def _at(v: _V, raw: Any, field: str, duration_s: float) -> float:
+    return v.number(raw, field, lo=0.0, lo_open=True, hi=duration_s, hi_open=True)
+
+
+def _faults(v: _V, raw: Any, traffic: tuple[TrafficSpec, ...], sensing: SensingSpec,
+            duration_s: float) -> FaultsSpec:  # fmt: skip
+    keys = {"seed", "link", "adsb_dropouts", "gps_glitch", "autopilot_reboot", "companion_kill"}
+    d = v.mapping(raw, "faults", keys, set())
+    seed = v.integer(d.get("seed", sensing.seed), "faults.seed", 0, 2**63 - 1)
+    link = LinkFaults()
+    if d.get("link") is not None:
+        lk = v.mapping(
+            d["link"], "faults.link",
+            set(_IMPAIRMENT_KEYS) | {"to_vehicle", "from_vehicle", "blackouts"}, set(),
+        )  # fmt: skip
+        both = _impairment(v, lk, "faults.link", LinkImpairment())
+        per = {}
+        for direction in ("to_vehicle", "from_vehicle"):
+            f = f"faults.link.{direction}"
+            sub = v.mapping(lk.get(direction) or {}, f, set(_IMPAIRMENT_KEYS), set())
+            per[direction] = _impairment(v, sub, f, both)
+        blackouts = tuple(
+            _window(v, item, f"faults.link.blackouts[{i}]", set(), duration_s)["window"]
+            for i, item in enumerate(v.sequence(lk.get("blackouts") or [], "faults.link.blackouts"))
+        )
+        link = LinkFaults(per["to_vehicle"], per["from_vehicle"], blackouts)
+    icaos = {t.icao for t in traffic}
+    dropouts = []
+    for i, item in enumerate(v.sequence(d.get("adsb_dropouts") or [], "faults.adsb_dropouts")):
+        f = f"faults.adsb_dropouts[{i}]"
+        w = _window(v, item, f, {"icao"}, duration_s)
+        icao = w.get("icao", "all")
+        if icao == "all" or icao is None:
+            icao = None
+        else:
+            icao = v.integer(icao, f + ".icao", 1, 0xFFFFFF)
+            if icao not in icaos:
+                raise v.fail(f + ".icao", f"no intruder has icao {icao:#08x} (use one of "
+                             f"traffic[].icao, or 'all')")  # fmt: skip
+        dropouts.append(AdsbDropout(w["window"], icao))
+    glitch = None
+    if d.get("gps_glitch") is not None:
+        f = "faults.gps_glitch"
+        w = _window(v, d["gps_glitch"], f, {"north_m", "east_m"}, duration_s)
+        north = v.number(w.get("north_m", 0.0), f + ".north_m", lo=-10000.0, hi=10000.0)
+        east = v.number(w.get("east_m", 0.0), f + ".east_m", lo=-10000.0, hi=10000.0)
+        if north == 0.0 and east == 0.0:
+            raise v.fail(f, "needs a non-zero offset (north_m and/or east_m)")
+        glitch = GpsGlitch(w["window"], north, east)
+    reboot = None
+    if d.get("autopilot_reboot") is not None:
+        f = "faults.autopilot_reboot"
+        r = v.mapping(d["autopilot_reboot"], f, {"at_s"}, {"at_s"})
+        reboot = AutopilotReboot(_at(v, r["at_s"], f + ".at_s", duration_s))
+    kill = None
+    if d.get("companion_kill") is not None:
+        f = "faults.companion_kill"
+        k = v.mapping(d["companion_kill"], f, {"at_s", "restart_after_s"}, {"at_s"})
+        after = k.get("restart_after_s")
+        kill = CompanionKill(
+            _at(v, k["at_s"], f + ".at_s", duration_s),
+            None if after is None else v.positive(after, f + ".restart_after_s"),
+        )
+    return FaultsSpec(seed, link, tuple(dropouts), glitch, reboot, kill)
+
+
 def _mission_from_file(v: _V, ref: Any, base: Path | None, origin: GeoOrigin):
     from mission.files import MissionFileError, read_mission_file, waypoints_ne
 
@@ -459,6 +568,9 @@ def parse_scenario(
     wind = _wind(v, d.get("wind") if d.get("wind") is not None else {})
     duration = v.number(d["duration_s"], "duration_s", lo=0.0, lo_open=True, hi=86400.0)
     band = v.positive(d.get("separation_band_m", 30.0), "separation_band_m")
+    faults = None
+    if d.get("faults") is not None:
+        faults = _faults(v, d["faults"], traffic, sensing, duration)
     return Scenario(
         version=version,
         name=name,
@@ -474,6 +586,7 @@ def parse_scenario(
         separation_band_m=band,
         description=description,
         path=path,
+        faults=faults,
     )
 
 

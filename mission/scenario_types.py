@@ -26,6 +26,14 @@ __all__ = [
     "TrafficSpec",
     "SensingSpec",
     "WindSpec",
+    "LinkImpairment",
+    "TimeWindow",
+    "LinkFaults",
+    "AdsbDropout",
+    "GpsGlitch",
+    "AutopilotReboot",
+    "CompanionKill",
+    "FaultsSpec",
     "Scenario",
 ]
 
@@ -139,6 +147,110 @@ class WindSpec:
 
 
 @dataclass(frozen=True)
+class LinkImpairment:
+    """One direction of the vehicle's MAVLink link, per datagram: dropped with probability
+    ``loss``; delayed ``delay_s`` plus uniform jitter in [-``jitter_s``, +``jitter_s``] (sim
+    seconds, never below 0, order kept); delivered twice with probability ``duplicate``; held
+    back behind the next datagram with probability ``reorder``."""
+
+    loss: float = 0.0
+    delay_s: float = 0.0
+    jitter_s: float = 0.0
+    duplicate: float = 0.0
+    reorder: float = 0.0
+
+    @property
+    def active(self) -> bool:
+        return any((self.loss, self.delay_s, self.jitter_s, self.duplicate, self.reorder))
+
+
+@dataclass(frozen=True)
+class TimeWindow:
+    """``start_s <= t < start_s + duration_s`` (sim seconds)."""
+
+    start_s: float
+    duration_s: float
+
+    @property
+    def end_s(self) -> float:
+        return self.start_s + self.duration_s
+
+    def contains(self, t_s: float) -> bool:
+        return self.start_s <= t_s < self.end_s
+
+
+@dataclass(frozen=True)
+class LinkFaults:
+    """The whole-flight impairment of each direction and the blackout windows (nothing passes,
+    either way)."""
+
+    to_vehicle: LinkImpairment = LinkImpairment()
+    from_vehicle: LinkImpairment = LinkImpairment()
+    blackouts: tuple[TimeWindow, ...] = ()
+
+
+@dataclass(frozen=True)
+class AdsbDropout:
+    """No ADSB_VEHICLE of intruder ``icao`` (None: of every intruder) within ``window``."""
+
+    window: TimeWindow
+    icao: int | None = None
+
+    def hides(self, icao: int, t_s: float) -> bool:
+        return (self.icao is None or self.icao == icao) and self.window.contains(t_s)
+
+
+@dataclass(frozen=True)
+class GpsGlitch:
+    """The vehicle's position estimate is off by (``north_m``, ``east_m``) within ``window``,
+    then recovers at once."""
+
+    window: TimeWindow
+    north_m: float
+    east_m: float
+
+
+@dataclass(frozen=True)
+class AutopilotReboot:
+    at_s: float
+
+
+@dataclass(frozen=True)
+class CompanionKill:
+    """SIGKILL the companion at sim time ``at_s``; start it again ``restart_after_s`` later
+    (None: never)."""
+
+    at_s: float
+    restart_after_s: float | None = None
+
+
+@dataclass(frozen=True)
+class FaultsSpec:
+    """The scenario's ``faults:`` section. ``seed`` drives every random draw (loss, jitter,
+    duplication, reordering); the same seed and flight give the same fault pattern."""
+
+    seed: int = 0
+    link: LinkFaults = LinkFaults()
+    adsb_dropouts: tuple[AdsbDropout, ...] = ()
+    gps_glitch: GpsGlitch | None = None
+    autopilot_reboot: AutopilotReboot | None = None
+    companion_kill: CompanionKill | None = None
+
+    @property
+    def any_vehicle_fault(self) -> bool:
+        """Something the SITL applies (all but the companion kill)."""
+        link = self.link
+        return bool(
+            link.to_vehicle.active
+            or link.from_vehicle.active
+            or link.blackouts
+            or self.adsb_dropouts
+            or self.gps_glitch
+            or self.autopilot_reboot
+        )
+
+
+@dataclass(frozen=True)
 class Scenario:
     version: int
     name: str
@@ -154,6 +266,7 @@ class Scenario:
     separation_band_m: float = 30.0
     description: str = ""
     path: str | None = None
+    faults: FaultsSpec | None = None
 
     def waypoints_ne(self) -> np.ndarray:
         """(n, 2) mission waypoints (north_m, east_m)."""

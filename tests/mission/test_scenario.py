@@ -353,3 +353,134 @@ def boundary(z, n=360):
     w = np.roll(v, -1, axis=0)
     f = np.linspace(0, 1, n // len(v), endpoint=False)[:, None, None]
     return (v + f * (w - v)).reshape(-1, 2)
+
+
+# --------------------------------------------------------------------------- faults
+
+FAULTS = {
+    "seed": 7,
+    "link": {
+        "loss": 0.2,
+        "delay_s": 0.15,
+        "jitter_s": 0.05,
+        "from_vehicle": {"duplicate": 0.1},
+        "to_vehicle": {"reorder": 0.05, "loss": 0.3},
+        "blackouts": [{"start_s": 50, "duration_s": 3}],
+    },
+    "adsb_dropouts": [
+        {"icao": 0xA00001, "start_s": 40, "duration_s": 5},
+        {"start_s": 60, "duration_s": 1},
+    ],
+    "gps_glitch": {"start_s": 70, "duration_s": 2, "north_m": 0, "east_m": 200},
+    "autopilot_reboot": {"at_s": 80},
+    "companion_kill": {"at_s": 90, "restart_after_s": 5},
+}
+
+
+def with_faults(faults):
+    data = json.loads(json.dumps(BASE))
+    data["faults"] = faults
+    return data
+
+
+def test_faults_section_loads_with_per_direction_overrides(tmp_path):
+    sc = load_scenario(write(tmp_path, with_faults(FAULTS)))
+    f = sc.faults
+    assert f.seed == 7
+    up, down = f.link.to_vehicle, f.link.from_vehicle
+    assert (up.loss, up.delay_s, up.jitter_s, up.reorder) == (0.3, 0.15, 0.05, 0.05)
+    assert up.duplicate == 0
+    assert (down.loss, down.delay_s, down.duplicate, down.reorder) == (0.2, 0.15, 0.1, 0.0)
+    assert f.link.blackouts[0].contains(52.9) and not f.link.blackouts[0].contains(53.0)
+    assert f.adsb_dropouts[0].hides(0xA00001, 41) and not f.adsb_dropouts[0].hides(0xA00002, 41)
+    assert f.adsb_dropouts[1].icao is None and f.adsb_dropouts[1].hides(0xA00002, 60.5)
+    assert (f.gps_glitch.east_m, f.gps_glitch.window.end_s) == (200, 72)
+    assert f.autopilot_reboot.at_s == 80
+    assert (f.companion_kill.at_s, f.companion_kill.restart_after_s) == (90, 5)
+    assert f.any_vehicle_fault
+
+
+def test_no_faults_section_means_none_and_seed_defaults_to_the_sensing_seed(tmp_path):
+    assert load_scenario(write(tmp_path, BASE)).faults is None
+    data = with_faults({"companion_kill": {"at_s": 10}})
+    data["sensing"]["seed"] = 42
+    f = load_scenario(write(tmp_path, data)).faults
+    assert f.seed == 42 and f.companion_kill.restart_after_s is None
+    assert not f.any_vehicle_fault  # the kill is the orchestrator's
+
+
+def test_exact_message_for_a_bad_loss(tmp_path):
+    p = write(tmp_path, with_faults({"link": {"loss": 1.5}}))
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(p, display="head-on.yaml")
+    assert str(err.value) == "head-on.yaml: faults.link.loss: must be in [0, 1], got 1.5"
+
+
+@pytest.mark.parametrize(
+    ("faults", "field", "reason"),
+    [
+        ({"colour": 1}, "faults.colour", "unknown key"),
+        ({"seed": -1}, "faults.seed", "[0, "),
+        ({"link": {"loss": -0.1}}, "faults.link.loss", "must be in [0, 1]"),
+        ({"link": {"loss": float("nan")}}, "faults.link.loss", "finite"),
+        ({"link": {"delay_s": -1}}, "faults.link.delay_s", ">= 0"),
+        ({"link": {"delay_s": 11}}, "faults.link.delay_s", "<= 10"),
+        ({"link": {"jitter_s": "50ms"}}, "faults.link.jitter_s", "finite number"),
+        ({"link": {"duplicate": 2}}, "faults.link.duplicate", "must be in [0, 1]"),
+        ({"link": {"reorder": True}}, "faults.link.reorder", "finite number"),
+        ({"link": {"bandwidth": 9600}}, "faults.link.bandwidth", "unknown key"),
+        ({"link": {"to_vehicle": {"loss": 3}}}, "faults.link.to_vehicle.loss", "[0, 1]"),
+        ({"link": {"from_vehicle": {"blackouts": []}}}, "faults.link.from_vehicle.blackouts",
+         "unknown key"),
+        ({"link": {"to_vehicle": 0.2}}, "faults.link.to_vehicle", "must be a mapping"),
+        ({"link": {"blackouts": {"start_s": 1}}}, "faults.link.blackouts", "must be a list"),
+        ({"link": {"blackouts": [{"start_s": 1}]}}, "faults.link.blackouts[0].duration_s",
+         "required"),
+        ({"link": {"blackouts": [{"start_s": 1, "duration_s": 0}]}},
+         "faults.link.blackouts[0].duration_s", "> 0"),
+        ({"link": {"blackouts": [{"start_s": -1, "duration_s": 3}]}},
+         "faults.link.blackouts[0].start_s", ">= 0"),
+        ({"link": {"blackouts": [{"start_s": 400, "duration_s": 3}]}},
+         "faults.link.blackouts[0].start_s", "< 400"),
+        ({"adsb_dropouts": [{"icao": 0xB00000, "start_s": 1, "duration_s": 5}]},
+         "faults.adsb_dropouts[0].icao", "no intruder has icao 0xb00000"),
+        ({"adsb_dropouts": [{"icao": "some", "start_s": 1, "duration_s": 5}]},
+         "faults.adsb_dropouts[0].icao", "integer"),
+        ({"adsb_dropouts": [{"icao": 0xA00001, "start_s": 1}]},
+         "faults.adsb_dropouts[0].duration_s", "required"),
+        ({"gps_glitch": {"start_s": 1, "duration_s": 2}}, "faults.gps_glitch",
+         "non-zero offset"),
+        ({"gps_glitch": {"start_s": 1, "duration_s": 2, "north_m": float("inf")}},
+         "faults.gps_glitch.north_m", "finite"),
+        ({"gps_glitch": {"start_s": 1, "duration_s": 2, "up_m": 5}}, "faults.gps_glitch.up_m",
+         "unknown key"),
+        ({"autopilot_reboot": {}}, "faults.autopilot_reboot.at_s", "required"),
+        ({"autopilot_reboot": {"at_s": 0}}, "faults.autopilot_reboot.at_s", "> 0"),
+        ({"autopilot_reboot": 30}, "faults.autopilot_reboot", "must be a mapping"),
+        ({"companion_kill": {"at_s": 500}}, "faults.companion_kill.at_s", "< 400"),
+        ({"companion_kill": {"at_s": 10, "restart_after_s": -2}},
+         "faults.companion_kill.restart_after_s", "> 0"),
+        ([1, 2], "faults", "must be a mapping"),
+    ],
+)  # fmt: skip
+def test_bad_fault_entries_name_the_field(tmp_path, faults, field, reason):
+    p = write(tmp_path, with_faults(faults))
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(p)
+    assert err.value.field == field, str(err.value)
+    assert reason in str(err.value), str(err.value)
+    assert str(err.value).startswith(f"{p}: {field}: ")
+
+
+def test_bad_fault_entry_exits_2_naming_file_and_field(tmp_path):
+    import subprocess
+    import sys
+
+    p = write(tmp_path, with_faults({"link": {"loss": 1.5}}))
+    for command in (["sitl", str(p), "--duration", "1"], ["demo", str(p), "--out", str(tmp_path)]):
+        proc = subprocess.run(
+            [sys.executable, "-m", "companion", *command], capture_output=True, text=True,
+            timeout=60,
+        )  # fmt: skip
+        assert proc.returncode == 2, proc.stderr
+        assert f"{p}: faults.link.loss: must be in [0, 1], got 1.5" in proc.stderr
