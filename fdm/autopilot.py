@@ -338,6 +338,19 @@ class Autopilot:
             self._events.append(Event("mode_change", self._t_s, text=self.mode_name))
         return True
 
+    def reboot(self, boot_mode: int) -> None:
+        """An in-flight (watchdog-style) reboot: home, mission and its current item and the
+        armed state are kept, as ArduPilot keeps them; the guided target, the speed override,
+        the bank override and the failsafe timers are lost; the mode is ``boot_mode``."""
+        self._guided = None
+        self._speed_override_m_s = None
+        self._bank_override = None
+        self._last_gcs_heartbeat_s = None
+        self.failsafe = False
+        self.mode = MANUAL if boot_mode != MANUAL else CIRCLE  # so that boot_mode is entered
+        if not self.set_mode(boot_mode):
+            self.set_mode(MANUAL)
+
     def _rtl_target(self, current_alt: float) -> Target:
         rtl_alt = self.params.get("RTL_ALTITUDE")
         alt = current_alt if rtl_alt < 0 else self.home_altitude_m() + rtl_alt

@@ -162,7 +162,7 @@ class Sitl:
             self.params,
             self.scheduler,
             self.telemetry,
-            lambda: (self.state.t_s, self.state),
+            lambda: (self.state.t_s, self._nav),
             system_id=lambda: self.system_id,
         )
         self.commands.on_home_changed = self._home_changed
@@ -182,6 +182,16 @@ class Sitl:
             self.encoder = MavlinkEncoder(self.system_id, mavlink.MAV_COMP_ID_AUTOPILOT1)
         else:
             self.encoder = None
+        self._boot_mode = start_mode
+        self._telemetry_rates_hz = telemetry_rates_hz
+        self._nav = self.state  # the state as the vehicle estimates it (fdm.faults: GPS glitch)
+        self.faults = None
+        if scenario.faults is not None and scenario.faults.any_vehicle_fault:
+            from fdm.faults import VehicleFaults
+
+            self.faults = VehicleFaults(scenario.faults, origin)
+            if endpoints is not None:
+                self.endpoints = self.faults.wrap(endpoints, lambda: self.state.t_s)
         self._built = True
         self._control_step()  # first demand and first telemetry at t = 0
 
@@ -328,17 +338,22 @@ class Sitl:
 
     def _control_step(self) -> None:
         self._control_steps += 1
+        if self.faults is None:
+            self._nav = self.state
+        elif self._fault_step():
+            return  # the autopilot is rebooting
+        nav = self._nav
         if self.endpoints is not None and self._control_steps % POLL_DIVIDER == 1:
             self._handle_inbound()
         ap = self.autopilot
         if self._control_steps % NAV_DIVIDER == 1 or self._demand is None:
-            demand = ap.update(self.state)
+            demand = ap.update(nav)
             self._demand = demand
             if isinstance(demand, Manual) or ap.mode == MANUAL:
                 ap.nav_roll_rad = 0.0
                 self._target = None
             else:
-                roll = self.navigator.fly(self.state, demand)
+                roll = self.navigator.fly(nav, demand)
                 ap.nav_roll_rad = roll
                 self._target = self._FlightTarget(roll, demand.altitude_m, demand.airspeed_m_s)
         if self._target is None:
@@ -351,13 +366,53 @@ class Sitl:
         if self.endpoints is not None:
             self._flush_events()
             t, state = self.state.t_s, self.state
-            self._send_telemetry(t, state, ap)
-            for msg in self.traffic.due(t, (state.north_m, state.east_m, state.down_m)):
+            self._send_telemetry(t, nav, ap)
+            reports = self.traffic.due(t, (state.north_m, state.east_m, state.down_m))
+            if self.faults is not None:
+                reports = self.faults.adsb(t, reports)
+            for msg in reports:
                 self._broadcast(msg)
         else:
             self._flush_events()
+        if self.faults is not None:
+            self._fault_events(self.faults.tick(self.state.t_s))
         if self.truth is not None and self.state.t_s >= self._next_truth_s - 1e-9:
             self._write_truth()
+
+    # ------------------------------------------------------------------ faults (fdm.faults)
+
+    def _fault_step(self) -> bool:
+        """Before a control step: the GPS glitch's estimate, a reboot when due. True while
+        the autopilot boots (surfaces at trim, silent; the truth log goes on)."""
+        faults, t = self.faults, self.state.t_s
+        self._nav = faults.perceived(self.state)
+        if faults.reboot_due(t):
+            self._reboot(t)
+        if not faults.silent(t):
+            return False
+        self._controls = self.aircraft.trim_controls
+        self._fault_events(faults.tick(t))
+        if self.truth is not None and t >= self._next_truth_s - 1e-9:
+            self._write_truth()
+        return True
+
+    def _reboot(self, t: float) -> None:
+        self.telemetry.boot_s = t
+        self.autopilot.reboot(self._boot_mode)
+        self.scheduler = StreamScheduler(self._telemetry_rates_hz)
+        self.commands.scheduler = self.scheduler
+        self._link_streams.clear()
+        self._demand = None
+        self.controller.reset(self.state, self.aircraft.trim_controls)
+        self._fault_events([{"t_s": t, "fault": "autopilot_reboot", "phase": "start",
+                             "boot_mode": self.autopilot.mode_name}])  # fmt: skip
+
+    def _fault_events(self, events: list[dict]) -> None:
+        if self.truth is None:
+            return
+        for event in events:
+            fields = {k: v for k, v in event.items() if k != "t_s"}
+            self.truth.write_event(event["t_s"], "fault", **fields)
 
     def _write_truth(self) -> None:
         t = self.state.t_s
@@ -414,6 +469,9 @@ class Sitl:
 
     def close(self) -> None:
         if self.truth is not None:
+            if self.faults is not None:
+                counters = dict(sorted(self.faults.counters.items()))
+                self.truth.write_event(self.state.t_s, "fault_counters", **counters)
             self.truth.close()
         if self.endpoints is not None:
             self.endpoints.close()

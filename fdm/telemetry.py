@@ -8,7 +8,8 @@ message objects (the endpoint packs and sends them). State: per-message interval
 times (:class:`StreamScheduler`). No sockets, no wall clock.
 
 Units are converted here and only here: degE7, mm, cm/s, cdeg, ms since boot
-(``time_boot_ms = round(t_s * 1000)``, ``time_usec`` likewise).
+(``time_boot_ms = round((t_s - boot_s) * 1000)``, ``time_usec`` likewise; ``boot_s`` is 0
+until an injected autopilot reboot, :mod:`fdm.faults`).
 
 Default rates (Hz) are those a GCS gets from ArduPlane SITL after MAVProxy's usual stream
 request, with the position stream at 10 Hz: HEARTBEAT 1, SYS_STATUS 1, GPS_RAW_INT 2,
@@ -198,6 +199,7 @@ class TelemetryEncoder:
 
     def __init__(self, wind_ned_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
         self.wind_ned_m_s = wind_ned_m_s
+        self.boot_s = 0.0  # sim time of the last boot (an autopilot reboot moves it)
         self._builders = {
             "HEARTBEAT": self.heartbeat,
             "SYS_STATUS": self.sys_status,
@@ -220,8 +222,9 @@ class TelemetryEncoder:
         return list(self._builders)
 
     def build(self, name: str, t_s: float, state, ap):
-        """The message ``name`` now, or None if there is nothing to say (e.g. no home)."""
-        return self._builders[name](t_s, state, ap)
+        """The message ``name`` now, or None if there is nothing to say (e.g. no home).
+        Its boot time (``time_boot_ms``, ``time_usec``) is ``t_s - boot_s``."""
+        return self._builders[name](t_s - self.boot_s, state, ap)
 
     # -- encoders ---------------------------------------------------------------------------
 
