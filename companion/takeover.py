@@ -18,6 +18,8 @@ Rules:
    rtl -> RTL, auto -> AUTO), repeating the request every ``retry_s`` until the mode shows it
    (phase HANDING_BACK), then DONE. If someone else changes the mode meanwhile, DONE as well.
    After the companion handed back, a later GUIDED never resumes it.
+5. An autopilot reboot (vehicle time went backwards) is no pilot's choice: a companion in
+   control before it is WAITING again (rule 2 applies), see :meth:`Takeover.vehicle_rebooted`.
 """
 
 from __future__ import annotations
@@ -104,6 +106,22 @@ class Takeover:
         elif self.phase is Phase.HANDING_BACK and not guided:
             why = "handed back" if self.mode == self.target_mode else f"mode {self.mode}"
             self._to(Phase.DONE, now_s, why)
+
+    def vehicle_rebooted(self, now_s: float, before_s: float) -> None:
+        """The autopilot rebooted (vehicle time went back from ``before_s`` to ``now_s``): it
+        came back in its boot mode, which no pilot chose. A companion that was in control
+        (ACTIVE, or SUSPENDED by the boot mode's HEARTBEAT, seen at ``before_s``) is WAITING
+        again, so ``takeover`` asks for GUIDED once more; one a pilot had suspended before the
+        reboot stays SUSPENDED."""
+        rebooted_away = (
+            self.phase is Phase.SUSPENDED
+            and bool(self.transitions)
+            and self.transitions[-1][0] >= before_s - 1e-6
+        )
+        if self.phase is Phase.ACTIVE or rebooted_away:
+            # the mode known now may be from before the reboot: the next HEARTBEAT decides
+            self.mode = None
+            self._to(Phase.WAITING, now_s, "autopilot rebooted")
 
     def observe_refusal(self, now_s: float) -> None:
         """A guided setpoint was refused (MAV_RESULT_FAILED): the vehicle left GUIDED."""

@@ -4,6 +4,11 @@ Flies a scenario end to end — ``swerve sitl`` and ``swerve fly`` as separate p
 free loopback ports (see :mod:`companion.demo.run`) — then scores the SITL's truth log
 (:mod:`mission.scoring`) into ``DIR/summary.json`` and draws ``DIR/report.png``.
 
+A scenario with a ``faults:`` section is flown with its faults (the SITL applies the
+vehicle's, the orchestrator kills and restarts the companion) and ``summary.json`` gains
+``faults``: the fault events in time order (``t_s``, ``fault``, ``phase`` and the fault's
+fields).
+
 Exit codes: 0 the mission completed with no loss of separation and no no-fly-zone
 incursion; 1 the flight failed (or was interrupted); 2 bad usage or input (e.g. a scenario
 with an error, named with its field).
@@ -68,6 +73,20 @@ def _resolve(ref: str):
     return load_scenario(path), path.resolve()  # raises a ScenarioError naming the file
 
 
+def fault_events(log, faults_log: Path) -> list[dict]:
+    """The faults that happened, in time order: the SITL's (truth-log ``fault`` events) and
+    the orchestrator's (``faults.jsonl``: the companion kill and restart)."""
+    events = [dict(e) for e in log.events if e.get("what") == "fault"]
+    if faults_log.exists():
+        for line in faults_log.read_text(encoding="utf-8").splitlines():
+            if line.strip():
+                events.append(json.loads(line))
+    for e in events:
+        e.pop("what", None)
+        e.pop("type", None)
+    return sorted(events, key=lambda e: e.get("t_s") or 0.0)
+
+
 def run(args: argparse.Namespace) -> int:
     if args.list:
         return _list_builtins()
@@ -102,6 +121,7 @@ def run(args: argparse.Namespace) -> int:
         duration_s=scenario.duration_s,
         use_vo=not args.no_vo,
         progress=say,
+        companion_kill=scenario.faults.companion_kill if scenario.faults is not None else None,
     )
     # the flight is over: a further Ctrl-C must not cut the summary and report short
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -114,8 +134,13 @@ def run(args: argparse.Namespace) -> int:
         )
         return 1
     records = read_planner_log(paths.planner_log)
+    restarted = paths.restart_dir / "planner.jsonl"
+    if restarted.exists():  # the companion was killed and restarted (faults.companion_kill)
+        records = records + read_planner_log(restarted)
     summary = score(log, planner_records=records, wall_seconds=outcome.wall_seconds)
     summary["ended_by"] = outcome.ended_by
+    if scenario.faults is not None:
+        summary["faults"] = fault_events(log, paths.faults_log)
     summary["vo"] = not args.no_vo
     paths.summary.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
     write_report(paths.report, log, records, summary)

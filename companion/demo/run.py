@@ -14,6 +14,18 @@ The companion starts first (``--preplan``: it plans its initial path from the sc
 start before connecting), the SITL once the companion says its path is ready. The flight
 ends when the companion exits (it hands back at the last waypoint), when the
 SITL reaches the scenario's duration and exits, or at the wall-clock limit.
+
+Faults: the SITL applies the scenario's vehicle faults itself (:mod:`fdm.faults`); the
+companion's — ``faults.companion_kill`` — are applied here, on vehicle time read from the
+truth log the SITL writes: at the first truth sample at or after ``at_s`` the companion is
+sent SIGKILL (no chance to flush or hand back, as a crash); with ``restart_after_s`` a new
+companion is started once the truth log reaches the kill time plus that delay, with
+``--takeover`` (the vehicle is still in GUIDED, loitering at the last setpoint, so it takes
+over at once) and without ``--preplan`` (it plans from where the aircraft is). The restarted
+companion logs under ``restart/`` (``restart/fly.tlog``, ``restart/planner.jsonl``,
+``fly-restart.log``). Each kill and restart is a line of ``faults.jsonl``
+(``{"t_s", "what": "fault", "fault": "companion_kill", "phase": "start" | "end", "pid"}``;
+``t_s`` is the latest truth sample's time when the signal was sent or the process started).
 """
 
 from __future__ import annotations
@@ -66,6 +78,18 @@ class DemoPaths:
     @property
     def fly_log(self) -> Path:
         return self.out_dir / "fly.log"
+
+    @property
+    def faults_log(self) -> Path:
+        return self.out_dir / "faults.jsonl"
+
+    @property
+    def restart_dir(self) -> Path:
+        return self.out_dir / "restart"
+
+    @property
+    def restart_fly_log(self) -> Path:
+        return self.out_dir / "fly-restart.log"
 
 
 @dataclass(frozen=True)
@@ -205,12 +229,15 @@ def fly_scenario(
     wall_limit_s: float | None = None,
     progress: Callable[[str], None] | None = None,
     poll_s: float = 0.5,
+    companion_kill=None,
 ) -> FlightOutcome:
     """Fly ``scenario_ref`` with a SITL and a companion process; return how it ended.
 
     ``scenario_ref`` is what the SITL is given (built-in name or file); ``scenario_file`` is
     the scenario as a file for the companion (zones, origin). ``KeyboardInterrupt`` during
     the flight stops both processes cleanly and is reported as ``ended_by="interrupted"``.
+    ``companion_kill`` (a :class:`mission.scenario_types.CompanionKill`) kills the companion
+    and restarts it (module docstring).
     """
     paths.out_dir.mkdir(parents=True, exist_ok=True)
     port = free_udp_port()
@@ -259,8 +286,12 @@ def fly_scenario(
         sitl = _start(sitl_cmd, paths.sitl_log)
         next_progress = t0
         follower = TruthFollower(paths.truth)
+        killer = _Killer(companion_kill, paths, fly_cmd) if companion_kill is not None else None
+        step_s = min(poll_s, 0.02) if killer is not None else poll_s
         while time.monotonic() - t0 < wall_limit_s:
-            if fly.poll() is not None:
+            if killer is not None:
+                fly = killer.step(follower.poll(), fly, progress)
+            if fly is not None and fly.poll() is not None and (killer is None or killer.idle):
                 ended_by = "companion-exit"
                 break
             if sitl.poll() is not None:
@@ -272,10 +303,71 @@ def fly_scenario(
                 if sample is not None:
                     progress(progress_line(sample, follower.reached, follower.waypoints_total))
                 next_progress = now + 2.0
-            time.sleep(poll_s)
+            time.sleep(step_s)
     except KeyboardInterrupt:
         ended_by = "interrupted"
     finally:
-        fly_rc = _stop(fly)
+        fly_rc = _stop(fly) if fly is not None else None
         sitl_rc = _stop(sitl) if sitl is not None else None
     return FlightOutcome(ended_by, fly_rc, sitl_rc, time.monotonic() - t0)
+
+
+def restart_command(fly_cmd: list[str], paths: DemoPaths) -> list[str]:
+    """The restarted companion's command: the first one's, without ``--preplan`` (it plans
+    from where the aircraft is), logging under ``restart/``."""
+    cmd = [arg for arg in fly_cmd if arg != "--preplan"]
+    for flag, value in (
+        ("--tlog", paths.restart_dir / "fly.tlog"),
+        ("--log-dir", paths.restart_dir),
+    ):
+        cmd[cmd.index(flag) + 1] = str(value)
+    return cmd
+
+
+class _Killer:
+    """The companion kill and restart on vehicle time (module docstring). State: the phase
+    (``armed`` -> ``killed`` -> ``idle``) and the restart time."""
+
+    def __init__(self, kill, paths: DemoPaths, fly_cmd: list[str]) -> None:
+        self.kill = kill
+        self.paths = paths
+        self.fly_cmd = fly_cmd
+        self.phase = "armed"
+        self.restart_at_s: float | None = None
+
+    @property
+    def idle(self) -> bool:
+        return self.phase == "idle"
+
+    def _event(self, t_s: float, phase: str, pid: int) -> None:
+        record = {"t_s": t_s, "what": "fault", "fault": "companion_kill", "phase": phase}
+        record["pid"] = pid
+        with open(self.paths.faults_log, "a", encoding="utf-8") as f:
+            f.write(json.dumps(record) + "\n")
+
+    def step(self, sample: dict | None, fly, progress) -> subprocess.Popen | None:
+        """Kill or restart when the truth log's time has come; returns the companion now."""
+        t = None if sample is None else sample.get("t_s")
+        if t is None:
+            return fly
+        if self.phase == "armed" and t >= self.kill.at_s:
+            if fly.poll() is None:
+                os.kill(fly.pid, signal.SIGKILL)
+                fly.wait(timeout=5.0)
+            self._event(t, "start", fly.pid)
+            if progress is not None:
+                progress(f"t={t:6.1f} s  fault: companion killed (SIGKILL, pid {fly.pid})")
+            if self.kill.restart_after_s is None:
+                self.phase = "idle"
+                return None
+            self.phase = "killed"
+            self.restart_at_s = t + self.kill.restart_after_s
+            return None
+        if self.phase == "killed" and t >= self.restart_at_s:
+            self.paths.restart_dir.mkdir(parents=True, exist_ok=True)
+            fly = _start(restart_command(self.fly_cmd, self.paths), self.paths.restart_fly_log)
+            self._event(t, "end", fly.pid)
+            if progress is not None:
+                progress(f"t={t:6.1f} s  fault: companion restarted (pid {fly.pid})")
+            self.phase = "idle"
+        return fly

@@ -49,6 +49,70 @@ def resolve_settings(args, scenario) -> AircraftSettings:
     return AircraftSettings(**base)
 
 
+class _NewHome:
+    """A :func:`companion.link.converse` exchange over once a HOME_POSITION other than the
+    one the decoder held at the start has been decoded."""
+
+    def __init__(self, decoder) -> None:
+        self._decoder = decoder
+        self._old = decoder.home
+
+    @property
+    def finished(self) -> bool:
+        return self._decoder.home is not None and self._decoder.home is not self._old
+
+    def start(self, now_s: float) -> list:
+        return []
+
+    def handle(self, msg, now_s: float) -> list:
+        return []
+
+    def tick(self, now_s: float) -> list:
+        return []
+
+    def raise_for_error(self) -> None:
+        pass
+
+
+def resync_after_reboot(
+    runner, *, vehicle_mission: bool, scenario, rebuild, say, timeout_s: float = 10.0
+) -> list:
+    """Re-read home and (for a vehicle mission) the mission after an autopilot reboot, pumping
+    the runner's link; when the mission's waypoints changed, the runner flies the new plan
+    (``rebuild`` makes its plan source). Returns the values decoded meanwhile. Raises the
+    link's / transfer's errors (the runner counts them and keeps its plan)."""
+    from companion.fly.flight_plan import plan_from_mission, with_yaws_from
+    from companion.link import converse, download
+    from mission.conventions import MISSION_TYPE_MISSION
+
+    link, decoder = runner.link, runner.decoder
+    backlog: list = []
+    converse(link, decoder, _NewHome(decoder), backlog.append, poll_s=0.05, timeout_s=timeout_s)
+    home = decoder.home
+    say(f"autopilot rebooted: home re-read ({home.lat_deg:.7f}, {home.lon_deg:.7f})")
+    if not vehicle_mission:
+        return backlog
+    items = download(link, decoder, MISSION_TYPE_MISSION, backlog.append, timeout_s=timeout_s)
+    plan = plan_from_mission(items, decoder.origin, home.alt_amsl_m, None, source="vehicle")
+    old = runner.plan
+    same = len(plan.waypoints) == len(old.waypoints) and all(
+        abs(a.north_m - b.north_m) < 0.5 and abs(a.east_m - b.east_m) < 0.5
+        for a, b in zip(plan.waypoints, old.waypoints, strict=True)
+    )
+    if same:
+        say(f"autopilot rebooted: mission re-read, unchanged ({len(plan.waypoints)} waypoints)")
+        return backlog
+    if scenario is not None:
+        plan = with_yaws_from(plan, scenario)
+    from dataclasses import replace
+
+    runner.plan = replace(plan, zones=old.zones)
+    runner.planner = rebuild(runner.plan)
+    runner.table = runner.outcome = None
+    say(f"autopilot rebooted: mission re-read, changed ({len(plan.waypoints)} waypoints)")
+    return backlog
+
+
 def _err(text: str) -> None:
     print(f"swerve fly: {text}", file=sys.stderr, flush=True)
 
@@ -183,7 +247,15 @@ def fly(args) -> int:  # noqa: C901 - linear start-up sequence
             f"{since()}"
         )
         planner = prebuilt or build_plan_source(plan, settings, options)
-        runner = Runner(setup, planner, planner_log=planner_log)
+
+        def resync(r: Runner) -> list:
+            return resync_after_reboot(
+                r, vehicle_mission=args.mission == "vehicle", scenario=scenario,
+                rebuild=lambda p: build_plan_source(p, settings, options),
+                say=lambda text: _err(f"{text} {since()}"),
+            )  # fmt: skip
+
+        runner = Runner(setup, planner, planner_log=planner_log, resync=resync)
         started = time.monotonic()
         runner.run(stop)
         summary = {

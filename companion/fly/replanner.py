@@ -104,6 +104,8 @@ class PlannerAdapter:
     ):
         self.plan, self.settings, self.options, self._config = plan, settings, options, config
         self._reset_requested = False
+        self._first_leg = 0  # the plan's waypoints before this one were reached before a reset
+        self._last_leg = 0
         self._forget()
 
     def _forget(self) -> None:
@@ -133,17 +135,20 @@ class PlannerAdapter:
         extra = {} if o.offline_evals is None else {"offline_evals": o.offline_evals}
         config = self._config or PlannerConfig(limits=limits, deadline_s=o.deadline_s, **extra)
         start = Waypoint(float(north_m), float(east_m), float(course_rad), 0.0)
-        self.planner = Planner([start, *self.plan.waypoints], self.plan.zones, config, seed=o.seed)
+        remaining = self.plan.waypoints[self._first_leg :]
+        self.planner = Planner([start, *remaining], self.plan.zones, config, seed=o.seed)
 
     def reset(self) -> None:
         """Forget the planner (vehicle reboot): the next replan builds a new one from the
-        aircraft's position then. Safe to call while a replan runs in the worker thread (the
-        flag is acted on at the start of the next replan, in that thread)."""
+        aircraft's position then, to the waypoints not yet reached (the mission resumes at the
+        leg it was on). Safe to call while a replan runs in the worker thread (the flag is
+        acted on at the start of the next replan, in that thread)."""
         self._reset_requested = True
 
     def replan(self, state, tracks, now_s: float) -> PlanOutcome:
         if self._reset_requested:
             self._reset_requested = False
+            self._first_leg = self._last_leg
             self._forget()
         built = self.planner is None
         if built:
@@ -152,7 +157,8 @@ class PlannerAdapter:
         if self._table is None or r.changed or built:
             self._table = PathTable.from_curves(r.path) if r.path else self._table
         legs = len(self.plan.waypoints)
-        target = min(max(r.next_waypoint - 1, 0), legs - 1)
+        target = min(max(self._first_leg + r.next_waypoint - 1, 0), legs - 1)
+        self._last_leg = target
         info = {
             "accepted": r.accepted,
             "optimised": r.optimised,

@@ -33,9 +33,13 @@ GLOBAL_POSITION_INT (>= 10 Hz):
   once the previous one has been applied.
 - setpoints at their rate (default 5 Hz) while the takeover rules allow commanding;
 - the status line every ``status_period_s`` (1 s).
-A vehicle-time jump backwards (autopilot reboot) resets the schedules and the planner (a new
-plan from wherever the aircraft is; no setpoints until it is there). The takeover rules apply
-as ever: a rebooted autopilot is not in GUIDED, so the companion waits for GUIDED.
+A vehicle-time jump backwards (autopilot reboot) resets the schedules, the tracks (their times
+are on the old clock) and the planner (a new plan from wherever the aircraft is to the
+waypoints not yet reached; no setpoints until it is there), requests the streams and home
+again (the rebooted autopilot's rates are its defaults), and re-reads home and the mission
+(``resync``, :func:`companion.fly.app.fly` gives it: a changed mission replaces the plan). A
+companion that was in control is WAITING again (``Takeover.vehicle_rebooted``): with
+``--takeover`` it asks for GUIDED again, since the boot mode is no pilot's choice.
 
 Planner log (one JSON line per applied replan): ``t_s`` (vehicle time it was asked for),
 ``applied_t_s``, ``latency_ms`` (wall), ``late``, ``feasible``, ``cost``, ``intruders``
@@ -50,6 +54,7 @@ import math
 import sys
 import threading
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import IO, TYPE_CHECKING
 
@@ -121,6 +126,7 @@ class Runner:
         planner_log: PlannerLog | None = None,
         status_out: IO[str] | None = sys.stderr,
         worker: PlannerWorker | None = None,
+        resync: Callable[[Runner], list] | None = None,
     ) -> None:
         config = setup.config
         self.link = setup.link
@@ -146,6 +152,8 @@ class Runner:
         self._overdue_logged = False
         self._next_plan_s = -math.inf
         self._next_status_s = -math.inf
+        self.resync = resync
+        self.resync_due = False
         for value in setup.backlog:
             self._take(value, live=False)
         if setup.fence_error is not None:
@@ -185,18 +193,22 @@ class Runner:
             if value.answers_setpoint and value.refused:
                 self.takeover.observe_refusal(_or_zero(value.time_s))
         elif isinstance(value, VehicleTimeReset):
-            self._vehicle_reset(live)
+            self._vehicle_reset(value, live)
         elif isinstance(value, VehicleState):
             self.state = value
             return True
         return False
 
-    def _vehicle_reset(self, live: bool) -> None:
+    def _vehicle_reset(self, value: VehicleTimeReset, live: bool) -> None:
         self.counters["vehicle_time_reset"] += 1
         self._next_plan_s = self._next_status_s = -math.inf
         self._pending = None
         self._job_time_s = None
         self.setpoints.reset()
+        # the tracks carry the old clock's times (later than any new report): start afresh
+        counters = self.tracker.counters
+        self.tracker = Tracker(self.config.tracker)
+        self.tracker.counters = counters
         # the aircraft may be anywhere now: plan afresh from where it is (no path until then);
         # during start-up there was no planner running yet
         reset = getattr(self.planner, "reset", None)
@@ -204,6 +216,12 @@ class Runner:
             reset()
             self.table = None
             self.outcome = None
+        if live:
+            # a rebooted autopilot: back in its boot mode, its stream rates at their defaults
+            self.takeover.vehicle_rebooted(value.time_s, value.previous_s)
+            self.link.home_received = False
+            self.link.request_streams()
+            self.resync_due = True
 
     # -- loops --------------------------------------------------------------------------------
     def tick(self, now_s: float) -> None:
@@ -356,7 +374,26 @@ class Runner:
             if self.link.tlog is not None:
                 self.link.tlog.flush()
 
+    def _resync(self) -> None:
+        """After an autopilot reboot: re-read home and the mission (``resync``, which pumps
+        the link itself and returns what the vehicle said meanwhile); that backlog is taken
+        in without running the loops (the rebooted vehicle is not in GUIDED yet)."""
+        self.resync_due = False
+        if self.resync is None:
+            return
+        self.counters["resyncs"] += 1
+        try:
+            backlog = self.resync(self)
+        except Exception as exc:  # noqa: BLE001 - keep flying the plan we have
+            self.counters["resync_failed"] += 1
+            self._log({"t_s": self.now_s, "event": "resync_failed", "error": str(exc)})
+            return
+        for value in backlog:
+            self._take(value, live=True)
+
     def step(self, timeout_s: float = 0.0) -> None:
         """Take what the link has (waiting at most ``timeout_s``), value by value."""
         for value in self.link.receive(self.decoder, timeout_s):
             self.handle(value)
+        if self.resync_due:
+            self._resync()

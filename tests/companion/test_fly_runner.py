@@ -344,6 +344,30 @@ def test_vehicle_reboot_resets_the_plan_source():
     assert planner.resets == 1
     n = len(setpoint_times(vehicle))
     fly(clock, link, vehicle, runner, 3.0)
-    assert len(setpoint_times(vehicle)) == n  # not in GUIDED: no setpoints, no re-grab
-    assert runner.takeover.phase is Phase.SUSPENDED
+    assert len(setpoint_times(vehicle)) == n  # not in GUIDED: no setpoints
+    # the boot mode is no pilot's choice: waiting for GUIDED again, but without --takeover
+    # the companion does not ask for it
+    assert runner.takeover.phase is Phase.WAITING
     assert vehicle.sent_of("COMMAND_LONG", mavlink.MAV_CMD_DO_SET_MODE) == []
+    assert runner.resync_due is False  # no resync callback: nothing to re-read
+
+
+def test_vehicle_reboot_with_takeover_asks_for_guided_again_and_resyncs():
+    calls = []
+
+    def resync(r):
+        calls.append(r.now_s)
+        return []
+
+    clock, link, vehicle, runner = setup(mode=10, takeover=True)
+    runner.resync = resync
+    fly(clock, link, vehicle, runner, 3.0)
+    assert runner.takeover.phase is Phase.ACTIVE
+    requests_before = len(vehicle.sent_of("COMMAND_LONG", mavlink.MAV_CMD_DO_SET_MODE))
+    vehicle.t_ms = 0
+    vehicle.mode = 10  # rebooted into AUTO
+    fly(clock, link, vehicle, runner, 3.0)
+    assert runner.counters["vehicle_time_reset"] == 1
+    assert len(vehicle.sent_of("COMMAND_LONG", mavlink.MAV_CMD_DO_SET_MODE)) > requests_before
+    assert runner.takeover.phase is Phase.ACTIVE  # the fake vehicle obeys: GUIDED again
+    assert calls and runner.counters["resyncs"] == 1
