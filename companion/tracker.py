@@ -24,7 +24,9 @@ Tracks lacking data are kept, conservatively:
   VERTICAL_VELOCITY_VALID (128) is set, else zero.
 - Velocity from heading (course over ground) and horizontal speed: vn = v cos ψ, ve = v sin ψ.
 - Prediction: constant velocity from the report's time. Expiry: a track with no report for
-  ``expiry_s`` (default 5 s) of vehicle time is dropped (``expired``).
+  ``expiry_s`` (default 10 s) of vehicle time is dropped (``expired``). Until then it coasts
+  on its prediction: a 5 s ADS-B dropout leaves a gap of 5 s plus a report period (and any
+  latency) between reports, so an expiry of 5 s would drop the intruder mid-conflict.
 - Query filters (``tracks(..., own_ned_m)``): horizontal range > R_view (``filtered_range``) or
   |altitude difference| > the vertical band (``filtered_band``) leave a track out of that answer
   (kept in the tracker); these two count per query.
@@ -50,7 +52,7 @@ class TrackerConfig:
     """Tracker settings (metres, seconds of vehicle time)."""
 
     own_icao: int | None = None
-    expiry_s: float = 5.0
+    expiry_s: float = 10.0
     view_range_m: float = math.inf
     vertical_band_m: float = math.inf
 

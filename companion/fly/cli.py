@@ -84,7 +84,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     a("--safe-radius", type=float, default=None, help="R_safe m (default 50)")
     a("--view-range", type=float, default=None, help="R_view m (default 1500)")
     a("--vertical-band", type=float, default=None, help="traffic vertical band m (default 30)")
-    a("--track-expiry", type=float, default=5.0, help="drop tracks silent for S s (default 5)")
+    a("--track-expiry", type=float, default=10.0, help="drop tracks silent for S s (default 10)")
     a("--own-icao", type=lambda s: int(s, 0), default=None, help="our own ICAO (ignored)")
     a("--replan-period", type=float, default=0.1, help="t_s, s of vehicle time (default 0.1)")
     a("--setpoint-rate", type=float, default=5.0, help="setpoints per s of vehicle time (5)")

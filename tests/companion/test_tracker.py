@@ -79,7 +79,7 @@ def test_constant_velocity_prediction():
         (dict(alt_m=50000.0), "out_of_range"),
         (dict(heading_rad=math.radians(360.0)), "out_of_range"),
         (dict(hor_speed_m_s=700.0), "out_of_range"),
-        (dict(tslc_s=6.0), "stale"),
+        (dict(tslc_s=11.0), "stale"),
     ],
 )
 def test_rejections_are_counted_by_reason(kwargs, reason):
@@ -127,10 +127,11 @@ def test_stale_tracks_expire_after_the_configured_time():
     assert tr.counters["expired"] == 1
 
 
-def test_default_expiry_is_five_seconds():
+def test_default_expiry_coasts_a_five_second_dropout():
     tr = Tracker()
     tr.update(report(t=0.0), ORIGIN)
-    assert len(tr.tracks(5.0)) == 1 and tr.tracks(5.1) == ()
+    assert len(tr.tracks(5.6)) == 1  # 5 s without reports after a 2 Hz report: coasting
+    assert len(tr.tracks(10.0)) == 1 and tr.tracks(10.1) == ()
 
 
 def test_view_range_and_vertical_band_filters():
