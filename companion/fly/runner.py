@@ -34,7 +34,8 @@ GLOBAL_POSITION_INT (>= 10 Hz):
 - setpoints at their rate (default 5 Hz) while the takeover rules allow commanding;
 - the status line every ``status_period_s`` (1 s).
 A vehicle-time jump backwards (autopilot reboot) resets the schedules, the tracks (their times
-are on the old clock) and the planner (a new plan from wherever the aircraft is to the
+are on the old clock) and — unless the aircraft was within ``KEEP_PATH_WITHIN_M`` of its path,
+when path and planner are kept — the planner (a new plan from wherever the aircraft is to the
 waypoints not yet reached; no setpoints until it is there), requests the streams and home
 again (the rebooted autopilot's rates are its defaults), and re-reads home and the mission
 (``resync``, :func:`companion.fly.app.fly` gives it: a changed mission replaces the plan). A
@@ -76,7 +77,10 @@ from mission.conventions import arduplane_mode_name
 if TYPE_CHECKING:
     from companion.fly.startup import FlySetup
 
-__all__ = ["FlyConfig", "Runner"]
+__all__ = ["FlyConfig", "Runner", "KEEP_PATH_WITHIN_M"]
+
+#: After a vehicle-time reset the path is kept when the aircraft was this close to it (m).
+KEEP_PATH_WITHIN_M = 150.0
 
 
 @dataclass(frozen=True)
@@ -209,19 +213,30 @@ class Runner:
         counters = self.tracker.counters
         self.tracker = Tracker(self.config.tracker)
         self.tracker.counters = counters
-        # the aircraft may be anywhere now: plan afresh from where it is (no path until then);
-        # during start-up there was no planner running yet
+        # a reboot does not move the aircraft: near its path (the last state is one boot
+        # silence old) the planner and path are kept (the planner holds no clock, only
+        # geometry and progress) and it resumes at once; anywhere else, plan afresh from where
+        # it is (no path until then). During start-up there was no planner running yet.
         reset = getattr(self.planner, "reset", None)
-        if live and callable(reset):
+        if live and callable(reset) and not self._near_path(KEEP_PATH_WITHIN_M):
             reset()
             self.table = None
             self.outcome = None
+        elif live:
+            self.counters["plan_kept_over_reset"] += 1
         if live:
             # a rebooted autopilot: back in its boot mode, its stream rates at their defaults
             self.takeover.vehicle_rebooted(value.time_s, value.previous_s)
             self.link.home_received = False
             self.link.request_streams()
             self.resync_due = True
+
+    def _near_path(self, within_m: float) -> bool:
+        """The last known position is within ``within_m`` of the current path."""
+        if self.table is None or self.state is None:
+            return False
+        rel = self.table.points_m - np.array([self.state.north_m, self.state.east_m])
+        return bool(np.min(np.hypot(rel[:, 0], rel[:, 1])) <= within_m)
 
     # -- loops --------------------------------------------------------------------------------
     def tick(self, now_s: float) -> None:

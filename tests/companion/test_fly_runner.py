@@ -5,6 +5,7 @@ pilot's mode change, hand-back at the end, a failing or slow planner, and reconn
 from __future__ import annotations
 
 import threading
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -328,14 +329,37 @@ def test_read_params_gets_what_the_vehicle_has_and_skips_the_rest():
     assert any(isinstance(v, VehicleState) for v in seen)  # the state kept flowing meanwhile
 
 
-def test_vehicle_reboot_resets_the_plan_source():
-    class Resettable(StraightPlanner):
-        resets = 0
+class Resettable(StraightPlanner):
+    """A straight path north ``east_m`` east of the aircraft; counts resets."""
 
-        def reset(self):
-            self.resets += 1
+    resets = 0
 
+    def __init__(self, east_m=0.0):
+        super().__init__()
+        self.east_m = east_m
+
+    def replan(self, state, tracks, now_s):
+        out = super().replan(state, tracks, now_s)
+        pts = out.table.points_m + np.array([0.0, self.east_m])
+        return replace(out, table=PathTable.from_points(pts))
+
+    def reset(self):
+        self.resets += 1
+
+
+def test_vehicle_reboot_near_the_path_keeps_the_plan():
     planner = Resettable()
+    clock, link, vehicle, runner = setup(mode=15, planner=planner)
+    fly(clock, link, vehicle, runner, 2.0)
+    table = runner.table
+    vehicle.t_ms = 0
+    fly(clock, link, vehicle, runner, 0.15)
+    assert planner.resets == 0 and runner.counters["plan_kept_over_reset"] == 1
+    assert runner.table is table
+
+
+def test_vehicle_reboot_far_from_the_path_resets_the_plan_source():
+    planner = Resettable(east_m=1000.0)
     clock, link, vehicle, runner = setup(mode=15, planner=planner)
     fly(clock, link, vehicle, runner, 2.0)
     vehicle.t_ms = 0

@@ -235,21 +235,28 @@ def test_autopilot_reboot_mid_flight_companion_resyncs_and_completes(tmp_path):
     s = assert_safe_and_complete(result)
     out = result["out"]
     log = read_truth_log(out / "truth.jsonl")
+    reboot = next(e for e in s["faults"] if e["fault"] == "autopilot_reboot")
+    t_reboot = reboot["t_s"]
     modes = [(e["t_s"], e["mode"]) for e in log.events if e["what"] == "mode_change"]
-    after = [m for t, m in modes if t >= 100.0]
+    after = [m for t, m in modes if t >= t_reboot - 0.1]  # the autopilot's 20 Hz clock
     assert after[:2] == ["AUTO", "GUIDED"], modes  # boot mode, then taken over again
-    t_back = next(t for t, m in modes if t >= 100.0 and m == "GUIDED")
+    t_back = next(t for t, m in modes if t >= t_reboot and m == "GUIDED")
     fly_log = (out / "fly.log").read_text()
     assert "autopilot rebooted: home re-read" in fly_log, fly_log[-2000:]
-    assert "autopilot rebooted: mission re-read, unchanged (4 waypoints)" in fly_log
+    assert "autopilot rebooted: mission re-read, unchanged (3 waypoints)" in fly_log
     exit_line = read_planner_log(out / "planner.jsonl")[-1]
     counters = exit_line["counters"]
     assert counters["vehicle_time_reset"] == 1 and counters["resyncs"] == 1, counters
     assert "resync_failed" not in counters
+    replans = [r for r in read_planner_log(out / "planner.jsonl") if "latency_ms" in r]
+    # the first replan on the new clock: a new planner, its offline paths included
+    pairs = zip(replans, replans[1:], strict=False)
+    rebuilt = next(r for a, r in pairs if r["t_s"] < a["t_s"] - 10.0)
     figures(
         "autopilot reboot at 100 s",
         s,
-        guided_again_after_s=f"{t_back - 100.0:.1f}",
+        guided_again_after_s=f"{t_back - t_reboot:.1f}",
+        first_replan_after_reboot_wall_ms=round(rebuilt["latency_ms"]),
         resyncs=counters["resyncs"],
     )
 
