@@ -21,7 +21,9 @@ truth log the SITL writes: at the first truth sample at or after ``at_s`` the co
 sent SIGKILL (no chance to flush or hand back, as a crash); with ``restart_after_s`` a new
 companion is started once the truth log reaches the kill time plus that delay, with
 ``--takeover`` (the vehicle is still in GUIDED, loitering at the last setpoint, so it takes
-over at once) and without ``--preplan`` (it plans from where the aircraft is). The restarted
+over at once) and without ``--preplan`` (it plans from where the aircraft is; its first plan
+includes the offline paths through the zones, ~10 s of wall time on a busy 2-core machine,
+during which the aircraft keeps loitering). The restarted
 companion logs under ``restart/`` (``restart/fly.tlog``, ``restart/planner.jsonl``,
 ``fly-restart.log``). Each kill and restart is a line of ``faults.jsonl``
 (``{"t_s", "what": "fault", "fault": "companion_kill", "phase": "start" | "end", "pid"}``;
