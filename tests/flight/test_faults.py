@@ -118,15 +118,21 @@ def test_blackout_before_head_on_cpa_is_survived(tmp_path):
     s = assert_safe_and_complete(result)
     out = result["out"]
     assert fault_counters(out)["blackout_dropped"] > 0
-    requests = []  # vehicle time of every SET_MESSAGE_INTERVAL the companion sent
-    t_vehicle = None
-    for _, msg in read_tlog(out / "fly.tlog"):
+    # on the tlog's clock (wall): the outage is the longest gap between the vehicle's
+    # GLOBAL_POSITION_INT; the companion must ask for its streams again (SET_MESSAGE_INTERVAL)
+    # within it or within 1 s after it
+    gpi, requests = [], []
+    for stamp, msg in read_tlog(out / "fly.tlog"):
         if msg.get_type() == "GLOBAL_POSITION_INT" and msg.get_srcComponent() == 1:
-            t_vehicle = msg.time_boot_ms * 1e-3
-        elif msg.get_type() == "COMMAND_LONG" and msg.command == 511 and t_vehicle:
-            requests.append(t_vehicle)
-    rerequested = [t for t in requests if 55.0 <= t <= 60.0]
-    assert rerequested, requests  # the streams were asked for again
+            gpi.append((stamp, msg.time_boot_ms * 1e-3))
+        elif msg.get_type() == "COMMAND_LONG" and msg.command == 511:
+            requests.append(stamp)
+    stamps = np.array([w for w, _ in gpi])
+    k = int(np.argmax(np.diff(stamps)))
+    gone, back = stamps[k], stamps[k + 1]
+    assert 54.5 <= gpi[k][1] <= 55.1 and 57.9 <= gpi[k + 1][1] <= 58.5, (gpi[k], gpi[k + 1])
+    rerequested = [w for w in requests if gone < w <= back + 1.0]
+    assert rerequested, (gone, back, requests)
     exit_line = read_planner_log(out / "planner.jsonl")[-1]
     sp = setpoint_vehicle_times(out / "fly.tlog")
     after = sp[sp > 58.0]
@@ -136,8 +142,10 @@ def test_blackout_before_head_on_cpa_is_survived(tmp_path):
     figures(
         "blackout 3 s head-on",
         s,
-        stream_requests_55_60=len(rerequested),
-        link=exit_line.get("link"),
+        outage_wall_s=f"{back - gone:.2f}",
+        set_message_interval_sent=len(rerequested),
+        link_lost=exit_line["link"].get("link_lost", 0),
+        reconnects=exit_line["link"].get("reconnects", 0),
         setpoints_resume_s=f"{resume:.2f}",
         max_setpoint_gap_s=f"{gaps.max():.2f}",
     )
