@@ -5,7 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
-from companion.demo.run import TruthFollower, progress_line
+from companion.demo.run import DemoPaths, TruthFollower, progress_line, restart_command
 from mission.truth import TruthLogWriter
 
 OWN = dict(
@@ -97,3 +97,14 @@ def test_unknown_scenario_is_exit_2():
     proc = _demo("no-such-scenario")
     assert proc.returncode == 2
     assert "no-such-scenario" in proc.stderr
+
+
+def test_restart_command_drops_preplan_and_logs_under_restart(tmp_path):
+    paths = DemoPaths(tmp_path)
+    first = ["py", "-m", "companion", "fly", "--connect", "udpin:127.0.0.1:5", "--tlog",
+             str(paths.tlog), "--log-dir", str(tmp_path), "--takeover", "--preplan"]  # fmt: skip
+    again = restart_command(first, paths)
+    assert "--preplan" not in again and "--takeover" in again
+    assert again[again.index("--tlog") + 1] == str(tmp_path / "restart" / "fly.tlog")
+    assert again[again.index("--log-dir") + 1] == str(tmp_path / "restart")
+    assert again[again.index("--connect") + 1] == "udpin:127.0.0.1:5"

@@ -67,3 +67,23 @@ def test_reset_rebuilds_the_planner_from_the_new_position():
     source.reset()
     out = source.replan(state(-300.0, 200.0, t=0.0), (), 0.0)
     np.testing.assert_allclose(out.table.points_m[0], [-300.0, 200.0], atol=1.0)
+
+
+def test_reset_resumes_at_the_leg_it_was_on():
+    plan = FlightPlan(
+        (Waypoint(1000.0, 0.0, None, 50.0, 120.0), Waypoint(1000.0, 1500.0, None, 50.0, 120.0)),
+        (),
+        ORIGIN,
+        "test",
+    )
+    source = build_plan_source(plan, SETTINGS, PlannerOptions(offline_evals=2000, deadline_s=None))
+    out = None
+    for k, n in enumerate(np.arange(100.0, 1100.0, 23.0)):  # fly through waypoint 1 (north)
+        out = source.replan(state(float(n), t=float(k)), (), float(k))
+    assert out.leg == 1 and out.legs == 2
+    source.reset()  # a reboot: the new planner goes to waypoint 2 only, not back to 1
+    after = source.replan(state(1100.0, 100.0, t=0.0), (), 0.0)
+    assert after.leg == 1 and after.legs == 2
+    pts = after.table.points_m
+    assert np.hypot(*(pts - [1000.0, 1500.0]).T).min() < 5.0
+    assert np.hypot(*(pts - [1000.0, 0.0]).T).min() > 100.0  # not back through waypoint 1
