@@ -33,9 +33,14 @@ GLOBAL_POSITION_INT (>= 10 Hz):
   once the previous one has been applied.
 - setpoints at their rate (default 5 Hz) while the takeover rules allow commanding;
 - the status line every ``status_period_s`` (1 s).
-A vehicle-time jump backwards (autopilot reboot) resets the schedules and the planner (a new
-plan from wherever the aircraft is; no setpoints until it is there). The takeover rules apply
-as ever: a rebooted autopilot is not in GUIDED, so the companion waits for GUIDED.
+A vehicle-time jump backwards (autopilot reboot) resets the schedules, the tracks (their times
+are on the old clock) and — unless the aircraft was within ``KEEP_PATH_WITHIN_M`` of its path,
+when path and planner are kept — the planner (a new plan from wherever the aircraft is to the
+waypoints not yet reached; no setpoints until it is there), requests the streams and home
+again (the rebooted autopilot's rates are its defaults), and re-reads home and the mission
+(``resync``, :func:`companion.fly.app.fly` gives it: a changed mission replaces the plan). A
+companion that was in control is WAITING again (``Takeover.vehicle_rebooted``): with
+``--takeover`` it asks for GUIDED again, since the boot mode is no pilot's choice.
 
 Lockstep (``FlyConfig.lockstep``, ``swerve fly --lockstep``; the SITL side and the message are
 described in :mod:`fdm.sim`): the vehicle waits at every GLOBAL_POSITION_INT until the
@@ -71,6 +76,7 @@ import math
 import sys
 import threading
 from collections import Counter, deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import IO, TYPE_CHECKING
 
@@ -93,7 +99,10 @@ from mission.conventions import arduplane_mode_name
 if TYPE_CHECKING:
     from companion.fly.startup import FlySetup
 
-__all__ = ["FlyConfig", "Runner"]
+__all__ = ["FlyConfig", "Runner", "KEEP_PATH_WITHIN_M"]
+
+#: After a vehicle-time reset the path is kept when the aircraft was this close to it (m).
+KEEP_PATH_WITHIN_M = 150.0
 
 
 @dataclass(frozen=True)
@@ -146,6 +155,7 @@ class Runner:
         planner_log: PlannerLog | None = None,
         status_out: IO[str] | None = sys.stderr,
         worker: PlannerWorker | None = None,
+        resync: Callable[[Runner], list] | None = None,
     ) -> None:
         config = setup.config
         self.link = setup.link
@@ -175,6 +185,8 @@ class Runner:
         self._overdue_logged = False
         self._next_plan_s = -math.inf
         self._next_status_s = -math.inf
+        self.resync = resync
+        self.resync_due = False
         for value in setup.backlog:
             self._take(value, live=False)
         self._drops_logged = self._drops_total()  # what start-up dropped is not news
@@ -245,26 +257,47 @@ class Runner:
             if value.answers_setpoint and value.refused:
                 self.takeover.observe_refusal(_or_zero(value.time_s))
         elif isinstance(value, VehicleTimeReset):
-            self._vehicle_reset(live)
+            self._vehicle_reset(value, live)
         elif isinstance(value, VehicleState):
             self.state = value
             return True
         return False
 
-    def _vehicle_reset(self, live: bool) -> None:
+    def _vehicle_reset(self, value: VehicleTimeReset, live: bool) -> None:
         self.counters["vehicle_time_reset"] += 1
         self._next_plan_s = self._next_status_s = -math.inf
         self._pending = None
         self._job_time_s = None
         self._ticked_s = None
         self.setpoints.reset()
-        # the aircraft may be anywhere now: plan afresh from where it is (no path until then);
-        # during start-up there was no planner running yet
+        # the tracks carry the old clock's times (later than any new report): start afresh
+        counters = self.tracker.counters
+        self.tracker = Tracker(self.config.tracker)
+        self.tracker.counters = counters
+        # a reboot does not move the aircraft: near its path (the last state is one boot
+        # silence old) the planner and path are kept (the planner holds no clock, only
+        # geometry and progress) and it resumes at once; anywhere else, plan afresh from where
+        # it is (no path until then). During start-up there was no planner running yet.
         reset = getattr(self.planner, "reset", None)
-        if live and callable(reset):
+        if live and callable(reset) and not self._near_path(KEEP_PATH_WITHIN_M):
             reset()
             self.table = None
             self.outcome = None
+        elif live:
+            self.counters["plan_kept_over_reset"] += 1
+        if live:
+            # a rebooted autopilot: back in its boot mode, its stream rates at their defaults
+            self.takeover.vehicle_rebooted(value.time_s, value.previous_s)
+            self.link.home_received = False
+            self.link.request_streams()
+            self.resync_due = True
+
+    def _near_path(self, within_m: float) -> bool:
+        """The last known position is within ``within_m`` of the current path."""
+        if self.table is None or self.state is None:
+            return False
+        rel = self.table.points_m - np.array([self.state.north_m, self.state.east_m])
+        return bool(np.min(np.hypot(rel[:, 0], rel[:, 1])) <= within_m)
 
     # -- loops --------------------------------------------------------------------------------
     def tick(self, now_s: float) -> None:
@@ -443,7 +476,26 @@ class Runner:
                 self._last_ack_wall = self.link.clock()
                 self.counters["lockstep_ack_resends"] += 1
 
+    def _resync(self) -> None:
+        """After an autopilot reboot: re-read home and the mission (``resync``, which pumps
+        the link itself and returns what the vehicle said meanwhile); that backlog is taken
+        in without running the loops (the rebooted vehicle is not in GUIDED yet)."""
+        self.resync_due = False
+        if self.resync is None:
+            return
+        self.counters["resyncs"] += 1
+        try:
+            backlog = self.resync(self)
+        except Exception as exc:  # noqa: BLE001 - keep flying the plan we have
+            self.counters["resync_failed"] += 1
+            self._log({"t_s": self.now_s, "event": "resync_failed", "error": str(exc)})
+            return
+        for value in backlog:
+            self._take(value, live=True)
+
     def step(self, timeout_s: float = 0.0) -> None:
         """Take what the link has (waiting at most ``timeout_s``), value by value."""
         for value in self.link.receive(self.decoder, timeout_s):
             self.handle(value)
+        if self.resync_due:
+            self._resync()

@@ -5,6 +5,7 @@ pilot's mode change, hand-back at the end, a failing or slow planner, and reconn
 from __future__ import annotations
 
 import threading
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -328,14 +329,37 @@ def test_read_params_gets_what_the_vehicle_has_and_skips_the_rest():
     assert any(isinstance(v, VehicleState) for v in seen)  # the state kept flowing meanwhile
 
 
-def test_vehicle_reboot_resets_the_plan_source():
-    class Resettable(StraightPlanner):
-        resets = 0
+class Resettable(StraightPlanner):
+    """A straight path north ``east_m`` east of the aircraft; counts resets."""
 
-        def reset(self):
-            self.resets += 1
+    resets = 0
 
+    def __init__(self, east_m=0.0):
+        super().__init__()
+        self.east_m = east_m
+
+    def replan(self, state, tracks, now_s):
+        out = super().replan(state, tracks, now_s)
+        pts = out.table.points_m + np.array([0.0, self.east_m])
+        return replace(out, table=PathTable.from_points(pts))
+
+    def reset(self):
+        self.resets += 1
+
+
+def test_vehicle_reboot_near_the_path_keeps_the_plan():
     planner = Resettable()
+    clock, link, vehicle, runner = setup(mode=15, planner=planner)
+    fly(clock, link, vehicle, runner, 2.0)
+    table = runner.table
+    vehicle.t_ms = 0
+    fly(clock, link, vehicle, runner, 0.15)
+    assert planner.resets == 0 and runner.counters["plan_kept_over_reset"] == 1
+    assert runner.table is table
+
+
+def test_vehicle_reboot_far_from_the_path_resets_the_plan_source():
+    planner = Resettable(east_m=1000.0)
     clock, link, vehicle, runner = setup(mode=15, planner=planner)
     fly(clock, link, vehicle, runner, 2.0)
     vehicle.t_ms = 0
@@ -344,6 +368,30 @@ def test_vehicle_reboot_resets_the_plan_source():
     assert planner.resets == 1
     n = len(setpoint_times(vehicle))
     fly(clock, link, vehicle, runner, 3.0)
-    assert len(setpoint_times(vehicle)) == n  # not in GUIDED: no setpoints, no re-grab
-    assert runner.takeover.phase is Phase.SUSPENDED
+    assert len(setpoint_times(vehicle)) == n  # not in GUIDED: no setpoints
+    # the boot mode is no pilot's choice: waiting for GUIDED again, but without --takeover
+    # the companion does not ask for it
+    assert runner.takeover.phase is Phase.WAITING
     assert vehicle.sent_of("COMMAND_LONG", mavlink.MAV_CMD_DO_SET_MODE) == []
+    assert runner.resync_due is False  # no resync callback: nothing to re-read
+
+
+def test_vehicle_reboot_with_takeover_asks_for_guided_again_and_resyncs():
+    calls = []
+
+    def resync(r):
+        calls.append(r.now_s)
+        return []
+
+    clock, link, vehicle, runner = setup(mode=10, takeover=True)
+    runner.resync = resync
+    fly(clock, link, vehicle, runner, 3.0)
+    assert runner.takeover.phase is Phase.ACTIVE
+    requests_before = len(vehicle.sent_of("COMMAND_LONG", mavlink.MAV_CMD_DO_SET_MODE))
+    vehicle.t_ms = 0
+    vehicle.mode = 10  # rebooted into AUTO
+    fly(clock, link, vehicle, runner, 3.0)
+    assert runner.counters["vehicle_time_reset"] == 1
+    assert len(vehicle.sent_of("COMMAND_LONG", mavlink.MAV_CMD_DO_SET_MODE)) > requests_before
+    assert runner.takeover.phase is Phase.ACTIVE  # the fake vehicle obeys: GUIDED again
+    assert calls and runner.counters["resyncs"] == 1
