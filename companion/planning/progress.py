@@ -4,7 +4,8 @@ Inputs: the mission's waypoints and offline legs (one curve per leg), then per r
 aircraft's (north_m, east_m) position and how far ahead the plan takes effect (airspeed x
 t_s). Output: the current curve (from the last cut point to the leg's goal, or None on the
 final approach), the committed pieces behind it, the whole path for guidance and the flags of
-what happened ("waypoint_reached", "mission_complete", "leg_advanced", "final_approach").
+what happened ("waypoint_reached", "mission_complete", "leg_advanced", "final_approach",
+"leg_resync").
 State: the leg, the next waypoint, the current curve and its :class:`CurveTable`, whether its
 curvature and zone constraints are known to hold. Deterministic; no clock, no randomness.
 
@@ -133,6 +134,22 @@ class MissionProgress:
             if self.next_waypoint >= len(self.waypoints):
                 self.mission_complete = True
                 flags.add("mission_complete")
+                return
+            if self.next_waypoint >= self.leg + 3:
+                self._resync(flags)
+
+    def _resync(self, flags: set[str]) -> None:
+        """The aircraft has reached the end of the leg after the current one while the cut
+        stayed behind (guidance flies the next leg's piece too, and a projection can hold in a
+        loop of an accepted curve the aircraft has left): the planner's leg never lags the
+        waypoints reached, so continue on the leg from the last waypoint reached
+        ("leg_resync"); nothing behind it is kept."""
+        self.leg = self.next_waypoint - 1
+        self.tail = self.legs[self.leg].curve
+        self.table = self.leg_tables[self.leg]
+        self.static_ok = self.legs[self.leg].feasible
+        self.head = ()
+        flags.update(("leg_advanced", "leg_resync"))
 
     def cut(self, pos: np.ndarray, ahead_m: float, flags: set[str]) -> None:
         """Move the cut point to ``ahead_m`` beyond the aircraft's projection and split the

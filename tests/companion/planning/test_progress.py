@@ -111,3 +111,21 @@ def test_path_is_head_current_next_leg_and_the_runout():
     ends = [(c.evaluate(1.0), d.evaluate(0.0)) for c, d in zip(path, path[1:], strict=False)]
     assert all(np.allclose(e, s, atol=1e-6) for e, s in ends)  # end to end
     assert len(_progress(None).path()) == 2  # no run-out configured
+
+
+def test_the_leg_catches_up_when_the_aircraft_reached_the_next_legs_end():
+    """The cut held on leg 0 (e.g. a projection caught in a loop the aircraft has left) while
+    guidance flew leg 1's piece to its end: the planner continues from there, not from leg 0."""
+    wps = [*WPS, Waypoint(0, 800, np.pi)]
+    legs = [
+        _leg((0, 0), (1000, 0), 0.0),
+        _leg((1000, 0), (1000, 800), np.pi / 2),
+        _leg((1000, 800), (0, 800), np.pi),
+    ]
+    p = MissionProgress(wps, legs, None)
+    flags: set[str] = set()
+    p.update_reached(np.array([990.0, 0.0]), flags)  # leg 0's goal: the cut may lag, that is all
+    assert p.leg == 0 and p.next_waypoint == 2 and "leg_resync" not in flags
+    p.update_reached(np.array([1000.0, 790.0]), flags)  # leg 1's goal, still on leg 0
+    assert p.leg == 2 and p.next_waypoint == 3 and {"leg_resync", "leg_advanced"} <= flags
+    assert p.tail is legs[2].curve and p.head == () and p.path() == (legs[2].curve,)
