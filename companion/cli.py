@@ -24,6 +24,7 @@ COMMANDS: tuple[tuple[str, str], ...] = (
     ("mission", "mission.cli"),
     ("demo", "companion.demo.cli"),
     ("bench", "companion.bench.cli"),
+    ("campaign", "companion.campaign.cli"),
 )
 
 

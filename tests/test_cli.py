@@ -10,7 +10,7 @@ from companion.cli import main
 
 # written out, not read from companion.cli.COMMANDS: the CLI offers only the sub-commands whose
 # module imports, so a broken module must fail this list, not shrink it
-SUBCOMMANDS = ("sitl", "fly", "mission", "demo", "bench")
+SUBCOMMANDS = ("sitl", "fly", "mission", "demo", "bench", "campaign")
 BENCHMARKS = ("nurbs", "optimizer", "planner", "sitl")
 
 

@@ -1,0 +1,269 @@
+"""``swerve campaign run``: plan the (encounter, arm) jobs, run them on a backend, write rows.
+
+Inputs: a model and (count, seed), or a set of scenario files; the arms; the sim; the backend.
+Outputs, in the campaign directory: ``campaign.json`` (what was asked), ``encounters/<id>.yaml``
+(every encounter as a scenario file) and ``rows.jsonl`` (:class:`companion.campaign.rows.
+RowFile`), one row written and flushed as each job finishes, in completion order.
+
+Backends: ``local`` — a ``multiprocessing`` pool of ``workers`` processes (spawned, SIGINT
+ignored in the workers, so Ctrl-C reaches only this process, which terminates the pool and
+returns: every row already written is whole); ``ray`` (:mod:`companion.campaign.ray_backend`);
+``--sim sitl`` runs its own pool of ``swerve demo`` processes
+(:mod:`companion.campaign.sitl`). ``resume`` skips the pairs that already have a row without
+an error. The planner seed of encounter i is drawn from (seed, i), so rows repeat exactly for
+the same model, seed and arms, whatever the backend, worker count or completion order.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import signal
+import sys
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from companion.campaign.rows import Job, RowFile, run_job
+
+__all__ = ["CampaignSpec", "CampaignError", "plan_jobs", "run_campaign", "run_local"]
+
+
+class CampaignError(ValueError):
+    """Bad campaign input (the CLI exits 2 with the message)."""
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    out_dir: Path
+    arms: tuple[str, ...]
+    sim: str = "kinematic"
+    model_path: Path | None = None  # None with scenarios: not drawn
+    count: int = 0
+    seed: int = 0
+    scenarios: tuple[Path, ...] = ()
+
+    def as_json(self) -> dict:
+        return {
+            "model": None if self.model_path is None else str(self.model_path),
+            "count": self.count,
+            "seed": self.seed,
+            "arms": list(self.arms),
+            "sim": self.sim,
+            "scenarios": [str(p) for p in self.scenarios],
+        }
+
+
+def run_seed(seed: int, index: int) -> int:
+    """The planner seed of encounter ``index`` of ``seed``."""
+    return int(np.random.SeedSequence([seed, index]).generate_state(1)[0] & 0x7FFFFFFF)
+
+
+def _scenario_files(paths: Sequence[Path]) -> list[Path]:
+    files: list[Path] = []
+    for p in paths:
+        if p.is_dir():
+            found = sorted(q for q in p.iterdir() if q.suffix in (".yaml", ".yml", ".json"))
+            if not found:
+                raise CampaignError(f"{p}: no scenario files (*.yaml, *.yml, *.json) in it")
+            files.extend(found)
+        elif p.is_file():
+            files.append(p)
+        else:
+            raise CampaignError(f"{p}: no such file or directory")
+    return files
+
+
+def _encounters(spec: CampaignSpec) -> list[tuple[str, int | None, int, str, dict, str]]:
+    """(id, seed, index, scenario text, descriptors, file name) of every encounter."""
+    from mission.encounter_model import load_model
+    from mission.encounters import draw_encounter, nominal_miss_m, scenario_class
+    from mission.scenario import ScenarioError, load_scenario
+
+    out = []
+    if not spec.scenarios:
+        model = load_model(spec.model_path)
+        for i in range(spec.count):
+            e = draw_encounter(model, spec.seed, i)
+            desc = {"model": model.name, **e.descriptors}
+            out.append((e.id, spec.seed, i, e.yaml(), desc, f"encounters/{e.id}.yaml"))
+        return out
+    seen: set[str] = set()
+    for i, f in enumerate(_scenario_files(spec.scenarios)):
+        try:
+            sc = load_scenario(f)
+        except ScenarioError as exc:
+            raise CampaignError(str(exc)) from exc
+        eid = f.stem
+        k = 2
+        while eid in seen:
+            eid, k = f"{f.stem}-{k}", k + 1
+        seen.add(eid)
+        miss = [m for m in nominal_miss_m(sc) if np.isfinite(m)]
+        desc = {
+            "model": None,
+            "class": scenario_class(len(sc.traffic)),
+            "intruders": len(sc.traffic),
+            "legs": len(sc.mission) - 1,
+            "zones": len(sc.no_fly_zones),
+            "imperfect_sensing": any(
+                getattr(sc.sensing, k) > 0
+                for k in ("position_noise_m", "velocity_noise_m_s", "latency_s", "dropout_prob")
+            ),
+            "wind_m_s": float(np.hypot(sc.wind.north_m_s, sc.wind.east_m_s)),
+            "nominal_miss_m": min(miss) if miss else None,
+            "nominal_length_m": None,
+        }
+        text = f.read_text(encoding="utf-8")
+        uses_file = sc.path is not None and _has_mission_file(text)
+        name = str(f.resolve()) if uses_file else f"encounters/{eid}.yaml"
+        out.append((eid, None, i, text, desc, name))
+    return out
+
+
+def _has_mission_file(text: str) -> bool:
+    import yaml
+
+    data = yaml.safe_load(text)
+    return isinstance(data, dict) and data.get("mission_file") is not None
+
+
+def plan_jobs(spec: CampaignSpec, *, resume: bool = False) -> tuple[list[Job], int]:
+    """Write ``campaign.json`` and the encounter files; (jobs still to run, pairs done)."""
+    out = spec.out_dir
+    meta_path = out / "campaign.json"
+    if resume and meta_path.exists():
+        before = json.loads(meta_path.read_text())
+        now = spec.as_json()
+        for k in ("model", "seed", "sim", "scenarios"):
+            if before.get(k) != now[k]:
+                raise CampaignError(
+                    f"{meta_path}: --resume with a different {k} ({before.get(k)!r} there, "
+                    f"{now[k]!r} now); use a new --out"
+                )
+    elif not resume and (out / "rows.jsonl").exists() and (out / "rows.jsonl").stat().st_size:
+        raise CampaignError(f"{out}/rows.jsonl exists: use --resume to continue, or a new --out")
+    (out / "encounters").mkdir(parents=True, exist_ok=True)
+    encounters = _encounters(spec)
+    meta = spec.as_json()
+    meta["encounters"] = len(encounters)
+    meta_path.write_text(json.dumps(meta, indent=2) + "\n")
+    rows = RowFile(out / "rows.jsonl")
+    rows.repair()
+    done = {(r["encounter"], r["arm"]) for r in rows.read() if not r.get("error")}
+    jobs = []
+    for eid, seed, index, text, desc, name in encounters:
+        if not name.startswith("/"):
+            (out / name).write_text(text, encoding="utf-8")
+        for arm in spec.arms:
+            if (eid, arm) in done:
+                continue
+            jobs.append(
+                Job(eid, seed, index, arm, spec.sim, run_seed(seed or 0, index), text, name, desc)
+            )
+    n_done = sum(1 for e in encounters for a in spec.arms if (e[0], a) in done)
+    return jobs, n_done
+
+
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def run_local(jobs: Sequence[Job], workers: int, on_row: Callable[[dict], None]) -> bool:
+    """Run kinematic jobs on a process pool; ``on_row`` for each row as it finishes. False if
+    interrupted (Ctrl-C): the pool is terminated, the rows given so far are all there is."""
+    if workers <= 1:
+        try:
+            for job in jobs:
+                on_row(run_job(job))
+        except KeyboardInterrupt:
+            return False
+        return True
+    ctx = multiprocessing.get_context("spawn")
+    pool = ctx.Pool(workers, initializer=_ignore_sigint)
+    try:
+        for row in pool.imap_unordered(run_job, jobs, chunksize=1):
+            on_row(row)
+    except KeyboardInterrupt:
+        pool.terminate()
+        pool.join()
+        return False
+    pool.close()
+    pool.join()
+    return True
+
+
+def _progress(total: int, initial: int, quiet: bool):
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total,
+        initial=initial,
+        unit="run",
+        desc="campaign",
+        disable=quiet,
+        file=sys.stderr,
+        dynamic_ncols=True,
+        smoothing=0.1,
+    )
+
+
+def run_campaign(
+    spec: CampaignSpec,
+    *,
+    backend: str = "local",
+    workers: int = 1,
+    address: str | None = None,
+    resume: bool = False,
+    quiet: bool = False,
+    speedup: float = 8.0,
+) -> tuple[bool, int]:
+    """Plan and run a campaign (see the module docstring); (completed, rows written now)."""
+    jobs, n_done = plan_jobs(spec, resume=resume)
+    bar = _progress(len(jobs) + n_done, n_done, quiet)
+    losses = {a: 0 for a in spec.arms}
+    written = 0
+    rows = RowFile(spec.out_dir / "rows.jsonl")
+
+    with rows.open() as sink:
+
+        def on_row(row: dict) -> None:
+            nonlocal written
+            sink.write(row)
+            written += 1
+            if row.get("losses_of_separation"):
+                losses[row["arm"]] += 1
+            bar.set_postfix_str(" ".join(f"{a}:{n}" for a, n in losses.items()) + " LoS")
+            bar.update(1)
+
+        try:
+            if spec.sim == "sitl":
+                from companion.campaign.sitl import run_sitl
+
+                ok = run_sitl(jobs, spec.out_dir, workers, on_row, speedup=speedup)
+            elif backend == "ray":
+                from companion.campaign.ray_backend import run_ray
+
+                ok = run_ray(jobs, on_row, num_cpus=workers, address=address)
+            else:
+                ok = run_local(jobs, workers, on_row)
+        finally:
+            bar.close()
+    return ok, written
+
+
+def parse_arms(text: str, allowed: Iterable[str]) -> tuple[str, ...]:
+    arms = tuple(a.strip() for a in text.split(",") if a.strip())
+    allowed = tuple(allowed)
+    if not arms:
+        raise CampaignError("--arms: give at least one arm")
+    for a in arms:
+        if a not in allowed:
+            raise CampaignError(
+                f"--arms: {a!r} is not available here (available: {', '.join(allowed)})"
+            )
+    if len(set(arms)) != len(arms):
+        raise CampaignError("--arms: an arm is listed twice")
+    return arms
