@@ -61,6 +61,8 @@ DENSE_MIN_INTRUDERS = 10
 _ICAO_BASE = 0xE00000
 _ZONE_TRIES = 20
 _SPEED_TRIES = 50
+#: the nominal path as a polyline of this step (m)
+PATH_STEP_M = 5.0
 
 
 @dataclass(frozen=True)
@@ -119,7 +121,7 @@ class _Path:
     """The nominal path as a polyline with arc length; position and course at a time."""
 
     def __init__(self, waypoints: np.ndarray, turn_radius_m: float, speed_m_s: float) -> None:
-        self.pts = fillet_path(waypoints, turn_radius_m)
+        self.pts = fillet_path(waypoints, turn_radius_m, step_m=PATH_STEP_M)
         seg = np.diff(self.pts, axis=0)
         self.s = np.concatenate([[0.0], np.cumsum(np.hypot(seg[:, 0], seg[:, 1]))])
         self.length_m = float(self.s[-1])
@@ -336,15 +338,16 @@ def max_deviation_m(
     own_ne: np.ndarray, scenario: Any, until_s: float | None = None, t_s: np.ndarray | None = None
 ) -> float:
     """Largest horizontal distance (m) of a flown track (T, 2) from the scenario's nominal path
-    (the fillet polyline, 1 m steps); with ``t_s`` (T,) and ``until_s``, only the samples up to
-    ``until_s`` count (e.g. the time the last waypoint was reached)."""
+    (the fillet polyline in PATH_STEP_M steps: within 3 cm of the arcs at a 100 m radius);
+    with ``t_s`` (T,) and ``until_s``, only the samples up to ``until_s`` count (e.g. the time
+    the last waypoint was reached)."""
     own = np.asarray(own_ne, dtype=float).reshape(-1, 2)
     if t_s is not None and until_s is not None:
         own = own[np.asarray(t_s) <= until_s]
     if len(own) == 0:
         return 0.0
     ac = scenario.aircraft
-    pts = fillet_path(scenario.waypoints_ne(), ac.min_turn_radius_m)
+    pts = fillet_path(scenario.waypoints_ne(), ac.min_turn_radius_m, step_m=PATH_STEP_M)
     a, b = pts[:-1], pts[1:]
     ab = b - a
     den = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12)

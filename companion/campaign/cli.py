@@ -90,11 +90,11 @@ def _run(args: argparse.Namespace) -> int:
     if args.speedup <= 0:
         return _err("--speedup must be > 0")
     try:
-        arms = parse_arms(args.arms, supported_arms(args.sim))
         model = None
         if not args.scenarios:
             model = (args.model or default_model_path()).resolve()
             load_model(model)  # validate now: a bad model is bad input
+        arms = parse_arms(args.arms, supported_arms(args.sim))
         spec = CampaignSpec(
             out_dir=args.out,
             arms=arms,

@@ -1,0 +1,91 @@
+"""rows.jsonl (companion.campaign.rows.RowFile) and campaign planning: whole lines only, torn
+last lines dropped, last row per pair wins, resume skips finished pairs, bad input exits 2."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from companion.campaign.rows import RowFile
+from companion.campaign.runner import CampaignError, CampaignSpec, plan_jobs
+from companion.cli import main
+
+TINY = Path(__file__).with_name("tiny_model.yaml")
+
+
+def test_rows_are_whole_lines_and_a_torn_last_line_is_dropped(tmp_path):
+    rf = RowFile(tmp_path / "rows.jsonl")
+    with rf.open() as sink:
+        sink.write({"encounter": "a", "arm": "swerve", "x": 1, "y": float("inf")})
+        sink.write({"encounter": "a", "arm": "swerve", "x": 2})
+        sink.write({"encounter": "b", "arm": "swerve", "x": 3})
+    with open(rf.path, "ab") as f:
+        f.write(b'{"encounter": "c", "arm": "swe')
+    rows = rf.read()
+    assert [(r["encounter"], r["x"]) for r in rows] == [("a", 2), ("b", 3)]
+    rf.repair()
+    assert rf.path.read_bytes().endswith(b"\n")
+    assert all(json.loads(line) for line in rf.path.read_text().splitlines())
+    first = json.loads(rf.path.read_text().splitlines()[0])
+    assert first["y"] is None  # inf is not JSON
+
+
+def test_plan_writes_encounters_and_resume_skips_finished_pairs(tmp_path):
+    spec = CampaignSpec(tmp_path, ("swerve", "no-vo"), model_path=TINY, count=3, seed=4)
+    jobs, done = plan_jobs(spec)
+    assert done == 0 and len(jobs) == 6
+    assert sorted((tmp_path / "encounters").iterdir())[0].name == "tiny-s4-000000.yaml"
+    assert len({j.run_seed for j in jobs}) == 3  # one planner seed per encounter
+    with RowFile(tmp_path / "rows.jsonl").open() as sink:
+        sink.write({"encounter": jobs[0].encounter, "arm": jobs[0].arm, "error": None})
+        sink.write({"encounter": jobs[1].encounter, "arm": jobs[1].arm, "error": "boom"})
+    with pytest.raises(CampaignError, match="--resume"):
+        plan_jobs(spec)
+    again, done = plan_jobs(spec, resume=True)
+    assert done == 1 and [j.key for j in again] == [j.key for j in jobs[1:]]
+    other = CampaignSpec(tmp_path, ("swerve",), model_path=TINY, count=3, seed=5)
+    with pytest.raises(CampaignError, match="different seed"):
+        plan_jobs(other, resume=True)
+
+
+def test_scenarios_option_takes_files_and_directories(tmp_path):
+    from mission.scenario import builtin_names
+
+    src = Path(__file__).parents[2] / "mission" / "scenarios"
+    spec = CampaignSpec(tmp_path, ("swerve",), scenarios=(src,))
+    jobs, _ = plan_jobs(spec)
+    assert [j.encounter for j in jobs] == builtin_names()
+    crowded = next(j for j in jobs if j.encounter == "crowded")
+    assert crowded.descriptors["class"] == "dense" and crowded.seed is None
+    assert (tmp_path / "encounters" / "crowded.yaml").read_text() == (
+        src / "crowded.yaml"
+    ).read_text()
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--count", "2", "--arms", "swerve,bogus"], "'bogus' is not available"),
+        (["--count", "0"], "--count N"),
+        (["--model", "MISSING.yaml", "--count", "1"], "MISSING.yaml: cannot read"),
+        (["--scenarios", "nowhere", "--arms", "swerve"], "nowhere: no such file"),
+        (["--count", "1", "--sim", "sitl", "--arms", "unmitigated"], "not available"),
+    ],
+)
+def test_bad_input_exits_2_naming_the_problem(tmp_path, capsys, argv, message):
+    argv = [a if a != "MISSING.yaml" else str(tmp_path / a) for a in argv]
+    code = main(["campaign", "run", "--out", str(tmp_path / "out"), "--quiet", *argv])
+    assert code == 2
+    assert message in capsys.readouterr().err
+
+
+def test_bad_model_field_exits_2_naming_file_and_field(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(TINY.read_text().replace("speed_m_s: {min: 15", "speed_m_s: {min: 95"))
+    code = main(["campaign", "run", "--model", str(bad), "--count", "1", "--out",
+                 str(tmp_path / "o"), "--quiet"])  # fmt: skip
+    assert code == 2
+    err = capsys.readouterr().err
+    assert "bad.yaml: traffic.speed_m_s: min 95 > max 45" in err
