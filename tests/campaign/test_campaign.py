@@ -57,7 +57,7 @@ def test_small_campaign_rows_and_report(tmp_path):
         sc = load_scenario(out / r["scenario_file"])
         assert sc.name == r["encounter"] and len(sc.traffic) == r["intruders"]
     by = {(r["encounter"], r["arm"]): r for r in rows}
-    if "unmitigated" in ARMS:  # flown with no avoidance, a conflict-class encounter loses separation
+    if "unmitigated" in ARMS:  # with no avoidance, a conflict-class encounter loses separation
         conflict = [r for r in rows if r["arm"] == "unmitigated" and r["class"] != "clear"]
         assert sum(r["losses_of_separation"] > 0 for r in conflict) > 0.8 * len(conflict)
     swerve_los = sum(by[(e, "swerve")]["losses_of_separation"] > 0 for e, a in by if a == "swerve")
