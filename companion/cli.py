@@ -25,6 +25,7 @@ COMMANDS: tuple[tuple[str, str], ...] = (
     ("signing", "mission.signing_cli"),
     ("demo", "companion.demo.cli"),
     ("bench", "companion.bench.cli"),
+    ("campaign", "companion.campaign.cli"),
 )
 
 
