@@ -19,6 +19,7 @@ SITL flight.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
@@ -28,10 +29,12 @@ import numpy as np
 from companion.guidance.vector_field import GuidanceParams, PathTable, guidance_command
 from companion.planning.initial_path import Waypoint
 from companion.planning.planner import Planner, PlannerConfig
+from companion.sim.ap_avoidance import UPDATE_PERIOD_S, ApAvoidance, AvoidanceParams
 from companion.sim.dubins import DubinsParams, DubinsState, dubins_step
 from companion.sim.outcome import (
     IntruderTruth,
     Trajectory,
+    max_deviation_m,
     truth_header,
     truth_log,
     waypoint_passes,
@@ -42,7 +45,9 @@ from mission.scoring import score
 from mission.truth import TruthLog, header_from_scenario
 from mission.zones import ZoneSet
 
-__all__ = ["ClosedLoopResult", "run_closed_loop", "run_scenario", "frozen_clock"]
+__all__ = ["ARMS", "ClosedLoopResult", "run_closed_loop", "run_scenario", "frozen_clock"]
+
+ARMS = ("swerve", "no-vo", "unmitigated", "ap-avoidance")
 
 
 def frozen_clock() -> float:
@@ -72,6 +77,7 @@ class ClosedLoopResult:
     waypoint_yaw_error_deg: tuple[float, ...]
     waypoint_miss_m: tuple[float, ...]
     max_cross_track_m: float  # from the guidance path, until the planner's mission end
+    max_deviation_m: float = 0.0  # from the nominal fly-by path (outcome.max_deviation_m)
 
     @property
     def min_separation_m(self) -> float | None:
@@ -116,6 +122,32 @@ def _stack(rows: list, n: int) -> np.ndarray:
     return np.array([r if r is not None else (np.nan,) * n for r in rows], dtype=float)
 
 
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _field_turn_rate(
+    point: np.ndarray, course: float, centre: np.ndarray | None, radius: float, gp
+) -> float:
+    """Turn rate for a clockwise loiter circle (``centre``, ``radius``): the vector field of the
+    path guidance (same gains) on the circle, with its curvature as feed-forward."""
+    d = point - centre
+    r = math.hypot(d[0], d[1])
+    if r < 1e-9:
+        d, r = np.array([1.0, 0.0]), 1e-9
+    out = d / r
+    tan = np.array([-out[1], out[0]])  # clockwise (course increasing) around the centre
+    dist = abs(r - radius)
+    normal = -out if r > radius else out
+    g = (2.0 / math.pi) * math.atan(gp.k_f_per_m * dist)
+    h = math.sqrt(max(1.0 - g * g, 0.0))
+    phi = g * normal + h * tan
+    psi_r = math.atan2(phi[1], phi[0])
+    omega = gp.airspeed_m_s / radius * h + gp.k_psi_per_s * _wrap(psi_r - course)
+    lim = gp.airspeed_m_s * gp.kappa_max_per_m
+    return min(max(omega, -lim), lim)
+
+
 def run_closed_loop(
     waypoints: Sequence[Waypoint],
     intruders: Sequence[object] | TrafficModel = (),
@@ -133,12 +165,17 @@ def run_closed_loop(
     altitude_m: float = 0.0,
     separation_band_m: float = 30.0,
     header: Mapping[str, object] | None = None,
+    plan_traffic: bool = True,
+    avoidance: ApAvoidance | None = None,
 ) -> ClosedLoopResult:
     """Fly the mission from waypoint 0 (on its yaw) until complete or ``duration_s``.
 
     ``trace``: if a list is given, every PlanResult is appended to it (diagnostics).
     ``header``: the truth-log header to score under (default: :func:`truth_header` of this
-    mission, the planner's safe radius and turn radius, ``altitude_m`` and the band)."""
+    mission, the planner's safe radius and turn radius, ``altitude_m`` and the band).
+    ``plan_traffic``: False hands the planner no traffic (the ``unmitigated`` arm: the mission
+    as planned, zones still respected). ``avoidance``: an :class:`ApAvoidance` that may take the
+    aircraft over at 10 Hz (the ``ap-avoidance`` arm, see :func:`run_scenario`)."""
     config = config or PlannerConfig()
     if use_vo is not None:
         config = replace(config, limits=replace(config.limits, use_vo=use_vo))
@@ -161,14 +198,19 @@ def run_closed_loop(
         airspeed_m_s=lim.airspeed_m_s, kappa_max_per_m=lim.kappa_max_per_m
     )
     dp = DubinsParams(lim.airspeed_m_s, lim.kappa_max_per_m)
-    own_down = -float(altitude_m)
+    mission_down = -float(altitude_m)
+    own_down = mission_down
     yaw0 = planner.legs[0].yaw_start_rad
     state = DubinsState(waypoints[0].north_m, waypoints[0].east_m, yaw0, 0.0)
     every = max(1, int(round(config.replan_period_s / dt_s)))
+    avoid_every = max(1, int(round(UPDATE_PERIOD_S / dt_s)))
     n_steps = int(round(duration_s / dt_s))
-    t_hist, own_hist, course_hist = [], [], []
-    intr_hist: dict[int, list] = {}  # sensed (n, e) per step
-    truth_hist: dict[int, tuple[str, list]] = {}  # (callsign, [(pos, vel) per step])
+    t_grid = np.arange(n_steps + 1) * dt_s
+    grid = traffic.truth_grid(t_grid)
+    view2 = lim.view_range_m**2
+    own_rows = np.empty((n_steps + 1, 2))
+    down_rows = np.empty(n_steps + 1)
+    course_rows = np.empty(n_steps + 1)
     replan_ms, flags = [], {}
     infeasible = optimised = 0
     table = None
@@ -176,34 +218,55 @@ def run_closed_loop(
     xtrack = 0.0
     complete = False
     stop_at = n_steps
+    mode = "AUTO"  # ap-avoidance: AUTO (mission), AVOID_ADSB (guided point), DIRECT (resumed)
+    guided = guided_alt = None
+    direct_wp = None
+    vd_now = 0.0
+    loiter_r = max(60.0, lim.min_turn_radius_m)  # WP_LOITER_RAD 60 m, at least our turn radius
+    k = 0
     for k in range(n_steps + 1):
         if k > stop_at:
+            k -= 1
             break
         now = k * dt_s
-        truth = traffic.truth_at(now)
-        present = [
-            (icao, pos[:2], vel[:2])
-            for icao, _, pos, vel in truth
-            if abs(float(pos[2]) - own_down) <= separation_band_m
-        ]
-        t_hist.append(now)
-        own_hist.append(state.position_m)
-        course_hist.append(state.course_rad)
-        for icao, p, _ in present:
-            intr_hist.setdefault(icao, [None] * (len(t_hist) - 1)).append(p)
-        for hist in intr_hist.values():
-            if len(hist) < len(t_hist):
-                hist.append(None)
-        for icao, callsign, pos, vel in truth:
-            rows = truth_hist.setdefault(icao, (callsign, [None] * (len(t_hist) - 1)))[1]
-            rows.append((pos, vel))
-        for _, rows in truth_hist.values():
-            if len(rows) < len(t_hist):
-                rows.append(None)
-        if k % every == 0 and not complete:
-            v = lim.airspeed_m_s * np.array([np.cos(state.course_rad), np.sin(state.course_rad)])
-            own = VehicleState(now, state.north_m, state.east_m, 0.0, float(v[0]), float(v[1]))
-            tracks = [Track.level(i, now, p[0], p[1], vv[0], vv[1]) for i, p, vv in present]
+        own_rows[k] = (state.north_m, state.east_m)
+        down_rows[k] = own_down
+        course_rows[k] = state.course_rad
+        v_ne = lim.airspeed_m_s * np.array([np.cos(state.course_rad), np.sin(state.course_rad)])
+        if avoidance is not None and k % avoid_every == 0 and not complete:
+            heard = [
+                (icao, pos[k], vel[k])
+                for icao, _, pos, vel in grid
+                if pos[k, 0] == pos[k, 0]
+                and (pos[k, 0] - state.north_m) ** 2 + (pos[k, 1] - state.east_m) ** 2 <= view2
+            ]
+            cmd_av = avoidance.update(
+                now,
+                np.array([state.north_m, state.east_m, own_down]),
+                np.array([v_ne[0], v_ne[1], vd_now]),
+                heard,
+            )
+            if cmd_av.mode == "AVOID_ADSB":
+                mode, guided, guided_alt = "AVOID_ADSB", cmd_av.guided_ne_m, cmd_av.guided_alt_m
+            elif mode == "AVOID_ADSB":  # recovered into AUTO: direct to the current waypoint
+                mode, guided_alt = "DIRECT", None
+                direct_wp = planner.progress.next_waypoint
+                w = waypoints[direct_wp]
+                table = PathTable.from_points(
+                    np.array([[state.north_m, state.east_m], [w.north_m, w.east_m]])
+                )
+                hint = None
+        if k % every == 0 and not complete and mode != "AVOID_ADSB":
+            own = VehicleState(
+                now, state.north_m, state.east_m, 0.0, float(v_ne[0]), float(v_ne[1])
+            )
+            tracks = []
+            if plan_traffic:
+                tracks = [
+                    Track.level(icao, now, pos[k, 0], pos[k, 1], vel[k, 0], vel[k, 1])
+                    for icao, _, pos, vel in grid
+                    if pos[k, 0] == pos[k, 0] and abs(pos[k, 2] - own_down) <= separation_band_m
+                ]
             res = planner.step(own, tracks, now)
             replan_ms.append(1e3 * res.elapsed_s)
             if trace is not None:
@@ -217,32 +280,64 @@ def run_closed_loop(
                 complete = True
                 extra = 2.0 * waypoints[-1].acceptance_radius_m / lim.airspeed_m_s + 1.0
                 stop_at = min(n_steps, k + int(extra / dt_s))
-            if table is None or res.changed:
+            if mode == "DIRECT":
+                w = waypoints[direct_wp]
+                near = math.hypot(state.north_m - w.north_m, state.east_m - w.east_m)
+                if res.next_waypoint > direct_wp or near <= w.acceptance_radius_m:
+                    mode, table = "AUTO", None
+            if mode == "AUTO" and (table is None or res.changed):
                 table = PathTable.from_curves(res.path)
                 hint = None
-        cmd = guidance_command(table, state.position_m, state.course_rad, gp, hint)
-        hint = cmd.index
-        if not complete:
-            xtrack = max(xtrack, cmd.distance_m)
-        state = dubins_step(state, cmd.turn_rate_rad_s, dt_s, dp)
-    t = np.array(t_hist)
-    own = np.array(own_hist)
-    course = np.array(course_hist)
-    n = len(t)
+        if mode == "AVOID_ADSB":
+            pos = np.array([state.north_m, state.east_m])
+            to = np.asarray(guided) - pos
+            if math.hypot(to[0], to[1]) <= loiter_r:
+                omega = _field_turn_rate(pos, state.course_rad, np.asarray(guided), loiter_r, gp)
+            else:
+                bearing = math.atan2(to[1], to[0])
+                lim_w = lim.airspeed_m_s * lim.kappa_max_per_m
+                omega = min(max(gp.k_psi_per_s * _wrap(bearing - state.course_rad), -lim_w), lim_w)
+        else:
+            cmd = guidance_command(table, state.position_m, state.course_rad, gp, hint)
+            hint = cmd.index
+            omega = cmd.turn_rate_rad_s
+            if not complete and mode == "AUTO":
+                xtrack = max(xtrack, cmd.distance_m)
+        target_down = mission_down if guided_alt is None else -float(guided_alt)
+        if avoidance is not None and own_down != target_down:
+            p_av = avoidance.p
+            step = target_down - own_down  # > 0: descend
+            step = (
+                min(step, p_av.sink_rate_m_s * dt_s)
+                if step > 0
+                else max(step, -p_av.climb_rate_m_s * dt_s)
+            )
+            own_down += step
+            vd_now = step / dt_s
+        else:
+            vd_now = 0.0
+        state = dubins_step(state, omega, dt_s, dp)
+    n = k + 1
+    t = t_grid[:n]
+    own = own_rows[:n]
+    down = down_rows[:n]
+    course = course_rows[:n]
     traj = Trajectory(
         t_s=t,
-        own_ned_m=np.column_stack([own, np.full(n, own_down)]),
-        own_vel_ned_m_s=lim.airspeed_m_s
-        * np.column_stack([np.cos(course), np.sin(course), np.zeros(n)]),
+        own_ned_m=np.column_stack([own, down]),
+        own_vel_ned_m_s=np.column_stack(
+            [
+                lim.airspeed_m_s * np.cos(course),
+                lim.airspeed_m_s * np.sin(course),
+                np.diff(down, append=down[-1]) / dt_s,
+            ]
+        ),
         course_rad=course,
         airspeed_m_s=np.full(n, lim.airspeed_m_s),
         intruders={
-            icao: IntruderTruth(
-                callsign,
-                _stack([r and r[0] for r in rows], 3),
-                _stack([r and r[1] for r in rows], 3),
-            )
-            for icao, (callsign, rows) in truth_hist.items()
+            icao: IntruderTruth(callsign, pos[:n], vel[:n])
+            for icao, callsign, pos, vel in grid
+            if np.isfinite(pos[:n, 0]).any()
         },
     )
     log = truth_log(header, traj)
@@ -253,11 +348,16 @@ def run_closed_loop(
     }
     summary = score(log, replan_stats=replan_stats)
     miss, yaw_err = waypoint_passes(t, own, course, waypoints, summary["waypoint_reached_s"])
+    sensed = {}
+    for icao, _, pos, _ in grid:
+        inband = np.isfinite(pos[:n, 0]) & (np.abs(pos[:n, 2] - down) <= separation_band_m)
+        if inband.any():
+            sensed[icao] = np.where(inband[:, None], pos[:n, :2], np.nan)
     return ClosedLoopResult(
         t_s=t,
         own_m=own,
         course_rad=course,
-        intruders_m={i: _stack(h, 2) for i, h in intr_hist.items()},
+        intruders_m=sensed,
         replan_ms=np.array(replan_ms),
         replans=len(replan_ms),
         optimised=optimised,
@@ -269,24 +369,50 @@ def run_closed_loop(
         waypoint_yaw_error_deg=yaw_err,
         waypoint_miss_m=miss,
         max_cross_track_m=xtrack,
+        max_deviation_m=max_deviation_m(
+            own, waypoints, lim.min_turn_radius_m, summary["waypoint_reached_s"], t
+        ),
     )
 
 
-def run_scenario(scenario: object, *, use_vo: bool = True, seed: int = 0, **kw) -> ClosedLoopResult:
-    """Closed loop from a ``mission.scenario.Scenario``, scored under the truth-log header the
-    SITL writes for it (``header_from_scenario``).
+def run_scenario(scenario: object, *, arm: str = "swerve", seed: int = 0, **kw) -> ClosedLoopResult:
+    """Fly ``scenario`` (a ``mission.scenario.Scenario``) with one arm of a campaign, scored
+    under the truth-log header the SITL writes for it (``header_from_scenario``).
 
-    The loop is planar at the scenario altitude: an intruder exists for the planner only while
-    its altitude is within ``separation_band_m`` of ours; scoring applies the same band."""
+    Arms (:data:`ARMS`), all flown by this loop from the same start:
+
+    - ``swerve``: the planner as shipped (VO on);
+    - ``no-vo``: the plain replanner (``use_vo=False``: intruders avoided where they are now);
+    - ``unmitigated``: no avoidance -- the planner is handed no traffic, so the mission is flown
+      as planned (its initial path; the zones are still respected as planned);
+    - ``ap-avoidance``: the unmitigated mission with ArduPlane's AP_Avoidance model
+      (:mod:`companion.sim.ap_avoidance`, ``AVD_F_ACTION`` 3 move horizontally unless
+      ``ap_params`` says otherwise) taking over at 10 Hz; in AVOID_ADSB the aircraft steers at
+      the guided point (loiters on it within max(60 m, turn radius)), on recovery it flies direct
+      from where it is to the current waypoint and then the mission again.
+
+    Deterministic for the same inputs: the planner's clock is frozen unless ``clock=`` is given
+    (its optimiser is bounded by its evaluation budget, never by wall time); ``replan_ms`` holds
+    the latencies read from that clock. ``use_vo=`` (older callers) picks ``swerve``/``no-vo``.
+    The loop is planar at the scenario altitude (the ap-avoidance climb/descend action changes
+    the ownship altitude): an intruder exists for the planner only while its altitude is within
+    ``separation_band_m`` of ours; scoring applies the same band. Sensing is perfect (the
+    scenario's range applies; its noise, latency and dropouts are not simulated here)."""
     from companion.planning.problem import PlanningLimits
 
+    use_vo = kw.pop("use_vo", None)
+    if use_vo is not None and arm == "swerve":
+        arm = "swerve" if use_vo else "no-vo"
+    if arm not in ARMS:
+        raise ValueError(f"run_scenario: unknown arm {arm!r}; arms: {', '.join(ARMS)}")
+    ap_params = kw.pop("ap_params", None)
     ac = scenario.aircraft
     limits = PlanningLimits(
         airspeed_m_s=float(ac.airspeed_m_s),
         min_turn_radius_m=float(ac.min_turn_radius_m),
         safe_radius_m=float(ac.safe_radius_m),
         view_range_m=float(getattr(getattr(scenario, "sensing", None), "range_m", 1500.0)),
-        use_vo=use_vo,
+        use_vo=arm != "no-vo",
     )
     wps = [
         Waypoint(
@@ -300,6 +426,10 @@ def run_scenario(scenario: object, *, use_vo: bool = True, seed: int = 0, **kw) 
     kw.setdefault("duration_s", float(scenario.duration_s))
     dt_s = float(kw.pop("dt_s", 0.02))
     config = kw.pop("config", None) or PlannerConfig(limits=limits)
+    if arm in ("unmitigated", "ap-avoidance"):
+        kw["plan_traffic"] = False
+    if arm == "ap-avoidance":
+        kw["avoidance"] = ApAvoidance(ap_params or AvoidanceParams())
     return run_closed_loop(
         wps,
         scenario.traffic,

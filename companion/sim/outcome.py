@@ -23,7 +23,14 @@ import numpy as np
 from mission.truth import TRUTH_VERSION, IntruderTrack, TruthLog
 from mission.zones import CircleZone, ZoneSet
 
-__all__ = ["IntruderTruth", "Trajectory", "truth_header", "truth_log", "waypoint_passes"]
+__all__ = [
+    "IntruderTruth",
+    "Trajectory",
+    "max_deviation_m",
+    "truth_header",
+    "truth_log",
+    "waypoint_passes",
+]
 
 
 @dataclass(frozen=True)
@@ -173,3 +180,35 @@ def waypoint_passes(
             yaw_err.append(float(np.degrees(abs(e))))
         start += k
     return tuple(miss), tuple(yaw_err)
+
+
+def max_deviation_m(
+    own_ne: np.ndarray,
+    waypoints: Sequence[object],
+    turn_radius_m: float,
+    reached_s: Sequence[float] = (),
+    t_s: np.ndarray | None = None,
+) -> float:
+    """Largest horizontal distance (m) of the flown track from the nominal path.
+
+    The nominal path is the mission's fly-by path (``mission.nominal.fillet_path``: straight
+    legs joined by arcs of the turn radius, sampled every metre, so the figure is good to
+    0.5 m); the track is ``own_ne`` (T, 2) up to the time the last waypoint was reached
+    (``reached_s`` complete and ``t_s`` given), all of it otherwise: what is flown past the
+    mission's end is not a deviation from it. This is the nuisance metric's "deviated from
+    the nominal path"."""
+    from scipy.spatial import cKDTree
+
+    from mission.nominal import fillet_path
+
+    own = np.asarray(own_ne, dtype=float).reshape(-1, 2)
+    if t_s is not None and len(reached_s) == len(waypoints) - 1 and len(reached_s):
+        own = own[np.asarray(t_s) <= reached_s[-1]]
+    if own.size == 0:
+        return 0.0
+    wps = np.array([[w.north_m, w.east_m] for w in waypoints], dtype=float)
+    if len(wps) < 2:
+        return float(np.max(np.hypot(*(own - wps[0]).T)))
+    nominal = fillet_path(wps, turn_radius_m, step_m=1.0)
+    nominal = np.vstack([wps[:1], nominal])
+    return float(cKDTree(nominal).query(own)[0].max())
