@@ -429,7 +429,7 @@ def run_scenario(scenario: object, *, arm: str = "swerve", seed: int = 0, **kw) 
     if arm in ("unmitigated", "ap-avoidance"):
         kw["plan_traffic"] = False
     if arm == "ap-avoidance":
-        kw["avoidance"] = ApAvoidance(ap_params or AvoidanceParams())
+        kw.setdefault("avoidance", ApAvoidance(ap_params or AvoidanceParams()))
     return run_closed_loop(
         wps,
         scenario.traffic,
