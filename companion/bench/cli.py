@@ -1,4 +1,4 @@
-"""``swerve bench nurbs|optimizer|planner|sitl [--json] [--quick]``.
+"""``swerve bench nurbs|optimizer|planner|sitl|campaign [--json] [--quick]``.
 
 Each benchmark module exposes ``run(quick: bool) -> dict`` returning one JSON-able object
 (figures plus the anchor measured in the same run) and ``describe(result) -> str`` for people.
@@ -20,6 +20,7 @@ BENCHES: dict[str, str] = {
     "optimizer": "companion.bench.optimizer",
     "planner": "companion.bench.planner",
     "sitl": "fdm.bench",
+    "campaign": "companion.bench.campaign",
 }
 
 
@@ -27,6 +28,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("which", choices=sorted(BENCHES), help="which benchmark")
     parser.add_argument("--json", action="store_true", help="print one JSON object only")
     parser.add_argument("--quick", action="store_true", help="tiny workload (plumbing check)")
+    parser.add_argument(
+        "--scenarios",
+        nargs="+",
+        metavar="FILE",
+        help="campaign only: fly these scenario files instead of the fixed sample",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -37,7 +44,22 @@ def run(args: argparse.Namespace) -> int:
         return 2
     if not args.json:
         print(f"swerve bench {args.which}: running ...", file=sys.stderr)
-    result = module.run(quick=args.quick)
+    scenario_files = getattr(args, "scenarios", None)
+    if scenario_files and args.which != "campaign":
+        print("swerve bench: --scenarios is for 'campaign' only", file=sys.stderr)
+        return 2
+    if scenario_files:
+        from mission.scenario import load_scenario
+        from mission.scenario_types import ScenarioError
+
+        try:
+            scenarios = [load_scenario(f) for f in scenario_files]
+        except (ScenarioError, OSError) as exc:
+            print(f"swerve bench: {exc}", file=sys.stderr)
+            return 2
+        result = module.run(quick=args.quick, scenarios=scenarios)
+    else:
+        result = module.run(quick=args.quick)
     if args.json:
         print(json.dumps(result, sort_keys=True))
     else:
