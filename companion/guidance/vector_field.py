@@ -27,6 +27,9 @@ import numpy as np
 __all__ = ["PathTable", "GuidanceParams", "GuidanceCommand", "vector_field", "guidance_command"]
 
 
+NEAR_WINDOW = 6  # segments each side searched first around the hint (2 m apart: +-12 m)
+
+
 def _wrap(a: float) -> float:
     return float((a + np.pi) % (2.0 * np.pi) - np.pi)
 
@@ -79,30 +82,54 @@ class PathTable:
     def length_m(self) -> float:
         return float(self.arc_m[-1])
 
+    def _segments(self) -> tuple[np.ndarray, np.ndarray]:
+        """(segment vectors (M-1, 2), their squared lengths floored at 1e-12), cached."""
+        seg = self.__dict__.get("_seg_cache")
+        if seg is None:
+            ab = self.points_m[1:] - self.points_m[:-1]
+            seg = (ab, np.maximum((ab * ab).sum(1), 1e-12))
+            object.__setattr__(self, "_seg_cache", seg)
+        return seg
+
     def closest(self, point_m: np.ndarray, hint: int | None = None, window: int = 30):
         """Closest point on the polyline: (index i of segment start, fraction, point (2,),
-        unit tangent (2,), arc_m). With a hint only segments within ``window`` are searched."""
+        unit tangent (2,), arc_m). With a hint only segments within ``window`` are searched
+        (first the nearest ``NEAR_WINDOW`` of them: the aircraft moves a fraction of a segment
+        per call; if an edge of that small window wins, the full window, as before)."""
         q = np.asarray(point_m, dtype=float)
         n_seg = self.points_m.shape[0] - 1
-        if hint is None:
-            lo, hi = 0, n_seg
-        else:
-            lo, hi = max(0, hint - window), min(n_seg, hint + window)
-        a = self.points_m[lo:hi]
-        b = self.points_m[lo + 1 : hi + 1]
-        ab = b - a
-        ab2 = np.maximum((ab * ab).sum(1), 1e-12)
-        f = np.minimum(np.maximum(((q - a) * ab).sum(1) / ab2, 0.0), 1.0)
-        c = a + f[:, None] * ab
-        d2 = ((c - q) ** 2).sum(1)
-        k = int(np.argmin(d2))
+        found = None
+        if hint is not None and window > NEAR_WINDOW:
+            lo, hi = max(0, hint - NEAR_WINDOW), min(n_seg, hint + NEAR_WINDOW)
+            found = self._argmin(q, lo, hi)
+            if found[0] == 0 and lo > 0 or found[0] == hi - lo - 1 and hi < n_seg:
+                found = None
+        if found is None:
+            if hint is None:
+                lo, hi = 0, n_seg
+            else:
+                lo, hi = max(0, hint - window), min(n_seg, hint + window)
+            found = self._argmin(q, lo, hi)
+            k = found[0]
+            if hint is not None and (k == 0 and lo > 0 or k == hi - lo - 1 and hi < n_seg):
+                return self.closest(q, None)  # the window edge won: search globally
+        k, f, c = found
         i = lo + k
-        if hint is not None and (k == 0 and lo > 0 or k == hi - lo - 1 and hi < n_seg):
-            return self.closest(q, None)  # the window edge won: search globally
-        tan = (1.0 - f[k]) * self.tangents[i] + f[k] * self.tangents[i + 1]
+        fk = f[k]
+        tan = (1.0 - fk) * self.tangents[i] + fk * self.tangents[i + 1]
         tan = tan / max(np.linalg.norm(tan), 1e-12)
-        arc = self.arc_m[i] + f[k] * (self.arc_m[i + 1] - self.arc_m[i])
-        return i, float(f[k]), c[k], tan, float(arc)
+        arc = self.arc_m[i] + fk * (self.arc_m[i + 1] - self.arc_m[i])
+        return i, float(fk), c[k], tan, float(arc)
+
+    def _argmin(self, q: np.ndarray, lo: int, hi: int):
+        ab_all, ab2_all = self._segments()
+        a = self.points_m[lo:hi]
+        ab = ab_all[lo:hi]
+        f = ((q - a) * ab).sum(1) / ab2_all[lo:hi]
+        np.clip(f, 0.0, 1.0, out=f)
+        c = a + f[:, None] * ab
+        d = c - q
+        return int(np.argmin((d * d).sum(1))), f, c
 
 
 @dataclass(frozen=True)

@@ -59,7 +59,6 @@ class NurbsCurve:
     degree: int = 3
     knots: np.ndarray | None = None
     _homogeneous: np.ndarray = field(init=False, repr=False)
-    _spline: BSpline = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         try:
@@ -98,14 +97,42 @@ class NurbsCurve:
         w.setflags(write=False)
         H = np.concatenate([P * w[:, None], w[:, None]], axis=1)
         H.setflags(write=False)
-        # scipy's compiled de Boor evaluation of the homogeneous curve (w C, w) and its derivatives.
-        spline = BSpline(knots, H, degree, extrapolate=False)
         object.__setattr__(self, "control_points", P)
         object.__setattr__(self, "weights", w)
         object.__setattr__(self, "degree", degree)
         object.__setattr__(self, "knots", knots)
         object.__setattr__(self, "_homogeneous", H)
-        object.__setattr__(self, "_spline", spline)
+
+    @classmethod
+    def _trusted(
+        cls, P: np.ndarray, w: np.ndarray, degree: int, knots: np.ndarray
+    ) -> NurbsCurve:
+        """A curve from arrays this module computed itself (a split, a knot insertion): the
+        same object the constructor builds, without re-validating what is valid by
+        construction (the per-replan cut builds two curves at 10 Hz)."""
+        self = object.__new__(cls)
+        P = np.array(P, dtype=float)
+        w = np.array(w, dtype=float)
+        k = np.array(knots, dtype=float)
+        H = np.concatenate([P * w[:, None], w[:, None]], axis=1)
+        for a in (P, w, k, H):
+            a.setflags(write=False)
+        object.__setattr__(self, "control_points", P)
+        object.__setattr__(self, "weights", w)
+        object.__setattr__(self, "degree", int(degree))
+        object.__setattr__(self, "knots", k)
+        object.__setattr__(self, "_homogeneous", H)
+        return self
+
+    @property
+    def _spline(self) -> BSpline:
+        """scipy's compiled de Boor evaluation of the homogeneous curve (w C, w) and its
+        derivatives, built on first use (many cut pieces are never evaluated)."""
+        spline = self.__dict__.get("_spline_cache")
+        if spline is None:
+            spline = BSpline(self.knots, self._homogeneous, self.degree, extrapolate=False)
+            object.__setattr__(self, "_spline_cache", spline)
+        return spline
 
     def __reduce__(self):
         # Rebuild through the constructor (validation, read-only arrays, the cached spline).
@@ -340,7 +367,7 @@ def _insert_knot(
 
 def _from_homogeneous(Q: np.ndarray, degree: int, knots: np.ndarray) -> NurbsCurve:
     w = Q[:, -1]
-    return NurbsCurve(Q[:, :-1] / w[:, None], w, degree, knots)
+    return NurbsCurve._trusted(Q[:, :-1] / w[:, None], w, degree, knots)
 
 
 def _refine_projection(
