@@ -19,6 +19,7 @@ time-varying term vanishes because the path is fixed between replans.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -164,10 +165,10 @@ def vector_field(
     dist = float(np.hypot(delta[0], delta[1]))
     normal = delta / dist if dist > 1e-9 else np.zeros(2)
     g = (2.0 / np.pi) * np.arctan(params.k_f_per_m * dist)
-    h = np.sqrt(max(1.0 - g * g, 0.0))
+    h = math.sqrt(max(1.0 - g * g, 0.0))
     alpha = 1.0
     if params.open_end and params.fade_m > 0:
-        alpha = float(np.clip((table.length_m - arc) / params.fade_m, 0.0, 1.0))
+        alpha = min(max((table.length_m - arc) / params.fade_m, 0.0), 1.0)
     phi = g * normal + alpha * h * tan
     norm = float(np.hypot(phi[0], phi[1]))
     phi = tan if norm < 1e-9 else phi / norm
@@ -187,10 +188,10 @@ def guidance_command(
     phi, dist, arc, i = vector_field(table, p, params, hint)
     psi_r = float(np.arctan2(phi[1], phi[0]))
     v = params.airspeed_m_s
-    ahead = p + v * params.dt_ff_s * np.array([np.cos(course_rad), np.sin(course_rad)])
+    ahead = p + v * params.dt_ff_s * np.array([math.cos(course_rad), math.sin(course_rad)])
     phi2, _, _, _ = vector_field(table, ahead, params, i)
     psi_r_dot = _wrap(float(np.arctan2(phi2[1], phi2[0])) - psi_r) / params.dt_ff_s
     omega = psi_r_dot + params.k_psi_per_s * _wrap(psi_r - course_rad)
     limit = v * params.kappa_max_per_m
-    omega = float(np.clip(omega, -limit, limit))
+    omega = float(min(max(omega, -limit), limit))
     return GuidanceCommand(phi, psi_r, omega, dist, arc, i)
