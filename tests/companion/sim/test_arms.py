@@ -91,3 +91,21 @@ def test_max_deviation_is_measured_from_the_fly_by_path():
     # corner the arc's midpoint is r (sqrt 2 - 1) from the corner: 41.4 m
     corner = np.array([[1000.0, 0.0]])
     assert max_deviation_m(corner, wps, 100.0) == pytest.approx(100 * (2**0.5 - 1), abs=0.5)
+
+
+def test_offline_legs_are_remembered_per_mission_and_fly_the_same():
+    from companion.planning import planner as planner_mod
+    from companion.planning.planner import PlannerConfig
+    from companion.sim.kinematic import run_closed_loop
+
+    wps = [Waypoint(0.0, 0.0, 0.0), Waypoint(1200.0, 0.0), Waypoint(1500.0, 900.0)]
+    cfg = PlannerConfig(offline_evals=600)  # the turn needs the offline search
+    planner_mod._LEGS_CACHE.clear()
+    a = run_closed_loop(wps, (), (), cfg, duration_s=30.0, seed=2)
+    assert len(planner_mod._LEGS_CACHE) == 1
+    b = run_closed_loop(wps, (), (), cfg, duration_s=30.0, seed=2)  # remembered
+    planner_mod._LEGS_CACHE.clear()
+    c = run_closed_loop(wps, (), (), cfg, duration_s=30.0, seed=2, use_vo=False)  # recomputed
+    assert np.array_equal(a.own_m, b.own_m) and np.array_equal(a.own_m, c.own_m)
+    d = run_closed_loop(wps, (), (), cfg, duration_s=30.0, seed=3)  # another seed: its own
+    assert len(planner_mod._LEGS_CACHE) == 2 and d.summary["scenario"] == a.summary["scenario"]

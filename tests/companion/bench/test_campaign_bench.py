@@ -1,0 +1,48 @@
+"""swerve bench campaign: the plumbing (quick) and the fixed random sample."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from companion.bench import campaign
+from companion.bench.cli import BENCHES
+from mission.nominal import fillet_path
+
+
+def test_random_encounters_are_collision_courses_and_repeat():
+    a = campaign.random_encounter(np.random.default_rng(5), "r")
+    b = campaign.random_encounter(np.random.default_rng(5), "r")
+    assert a == b
+    for i in range(10):
+        sc = campaign.random_encounter(np.random.default_rng(i), f"r{i}")
+        assert 1 <= len(sc.traffic) <= 4 and 2 <= len(sc.mission) <= 3
+        nominal = fillet_path(sc.waypoints_ne(), sc.aircraft.min_turn_radius_m)
+        arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(nominal, axis=0).T))])
+        for tr in sc.traffic:
+            # flying the nominal path unmitigated, the aircraft passes within R_safe of it
+            t = arc[::5] / sc.aircraft.airspeed_m_s
+            nominal_t = nominal[::5]
+            pos = np.array([tr.state_at(float(tt))[0][:2] for tt in t])
+            assert np.min(np.hypot(*(pos - nominal_t).T)) < sc.aircraft.safe_radius_m
+
+
+def test_quick_bench_reports_every_arm_with_outcomes(capsys):
+    assert BENCHES["campaign"] == "companion.bench.campaign"
+    res = campaign.run(quick=True)
+    json.dumps(res)  # JSON-able
+    assert set(res["arms"]) == {"swerve", "no-vo", "unmitigated", "ap-avoidance"}
+    for a in res["arms"].values():
+        assert a["encounters"] == 2 and len(a["rows"]) == 2
+        assert a["encounters_per_min_per_core"] > 0 and a["cpu_s_max"] >= a["cpu_s_median"]
+        assert all(r["sim_s"] <= campaign.QUICK_DURATION_S + 1e-9 for r in a["rows"])
+    assert "enc/min/core" in campaign.describe(res)
+
+
+def test_measure_takes_any_scenarios():
+    from mission.scenario import load_builtin
+
+    res = campaign.measure([load_builtin("head-on")], ["unmitigated"], duration_s=70.0)
+    row = res["unmitigated"]["rows"][0]
+    assert row["scenario"] == "head-on" and row["los"] == 1  # it flies through the intruder
