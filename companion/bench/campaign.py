@@ -11,7 +11,8 @@ Output: one JSON-able dict; ``describe`` renders it. Progress goes to stderr.
 
 Measured per arm, one process, one core: CPU seconds per encounter (``time.process_time``, so
 other processes on a shared machine do not inflate it; wall seconds beside it), encounters per
-minute per core (60 / mean CPU seconds), simulated seconds per CPU second, and the projection
+minute per core (60 / mean CPU seconds), simulated seconds per CPU second, replan wall latency
+p50/p99 over all replans (measured beside the frozen clock), and the projection
 ``hours_10000_on_2_cores`` (10,000 encounters of the sample's mix on two such cores). The
 planner's clock is frozen, as in campaigns (runs repeat; the optimiser stops on its evaluation
 budget), so the figures are the cost of a campaign run, not of a live flight. Outcomes (losses
@@ -149,11 +150,13 @@ def measure(
     out = {}
     for arm in arms:
         rows = []
+        latencies = []
         for sc in scenarios:
             c0, w0 = time.process_time(), time.perf_counter()
             r = run_scenario(sc, arm=arm, seed=seed, **kw)
             cpu, wall = time.process_time() - c0, time.perf_counter() - w0
             s = r.summary
+            latencies.append(np.asarray(r.replan_ms, dtype=float))
             rows.append(
                 {
                     "scenario": sc.name,
@@ -187,6 +190,12 @@ def measure(
             "encounters_per_min_per_core": per_min,
             "sim_s_per_cpu_s": sim / sum(cpu) if sum(cpu) > 0 else math.inf,
             "hours_10000_on_2_cores": 10000.0 / (2.0 * per_min) / 60.0,
+            "replan_ms_p50": float(np.percentile(np.concatenate(latencies), 50))
+            if sum(x.size for x in latencies)
+            else None,
+            "replan_ms_p99": float(np.percentile(np.concatenate(latencies), 99))
+            if sum(x.size for x in latencies)
+            else None,
             "encounters_with_los": sum(r["los"] > 0 for r in rows),
             "min_separation_m": min(seps) if seps else None,
             "incursions": sum(r["incursions"] for r in rows),

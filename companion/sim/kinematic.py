@@ -11,7 +11,12 @@ and no deadline truncates the optimiser; pass ``time.perf_counter`` to measure r
 
 The loop is level at ``altitude_m``: ownship down is ``-altitude_m`` and an intruder is sensed
 (for the planner, and in ``intruders_m``) only while its down is within ``separation_band_m``
-of ours. The outcome is scored by ``mission.scoring`` from the truth log of every step
+of ours (only the ap-avoidance climb/descend action changes the ownship altitude, at a
+constant rate). Campaign arms (``run_scenario(scenario, arm=...)``): ``swerve``, ``no-vo``,
+``unmitigated`` (the planner is handed no traffic) and ``ap-avoidance`` (ArduPlane's
+AP_Avoidance model of :mod:`companion.sim.ap_avoidance` may take the aircraft over at 10 Hz).
+Intruder truth is computed for the whole time grid up front (:meth:`TrafficModel.truth_grid`).
+The outcome is scored by ``mission.scoring`` from the truth log of every step
 (:mod:`companion.sim.outcome`), with the header a SITL flight of the same mission writes, so
 losses of separation (episodes), incursions and waypoints reached mean what they mean for a
 SITL flight.
@@ -167,6 +172,7 @@ def run_closed_loop(
     header: Mapping[str, object] | None = None,
     plan_traffic: bool = True,
     avoidance: ApAvoidance | None = None,
+    latency_clock: Callable[[], float] | None = None,
 ) -> ClosedLoopResult:
     """Fly the mission from waypoint 0 (on its yaw) until complete or ``duration_s``.
 
@@ -175,7 +181,11 @@ def run_closed_loop(
     mission, the planner's safe radius and turn radius, ``altitude_m`` and the band).
     ``plan_traffic``: False hands the planner no traffic (the ``unmitigated`` arm: the mission
     as planned, zones still respected). ``avoidance``: an :class:`ApAvoidance` that may take the
-    aircraft over at 10 Hz (the ``ap-avoidance`` arm, see :func:`run_scenario`)."""
+    aircraft over at 10 Hz (the ``ap-avoidance`` arm, see :func:`run_scenario`).
+    ``latency_clock`` (e.g. ``time.perf_counter``): ``replan_ms`` is each ``Planner.step``
+    timed with it (wall latency) instead of the planner's own ``elapsed_s``; the summary then
+    carries no replan latency figures (``replan_ms_p50``/``p99`` None), so that it stays a pure
+    function of the inputs."""
     config = config or PlannerConfig()
     if use_vo is not None:
         config = replace(config, limits=replace(config.limits, use_vo=use_vo))
@@ -267,8 +277,13 @@ def run_closed_loop(
                     for icao, _, pos, vel in grid
                     if pos[k, 0] == pos[k, 0] and abs(pos[k, 2] - own_down) <= separation_band_m
                 ]
-            res = planner.step(own, tracks, now)
-            replan_ms.append(1e3 * res.elapsed_s)
+            if latency_clock is None:
+                res = planner.step(own, tracks, now)
+                replan_ms.append(1e3 * res.elapsed_s)
+            else:
+                w0 = latency_clock()
+                res = planner.step(own, tracks, now)
+                replan_ms.append(1e3 * (latency_clock() - w0))
             if trace is not None:
                 trace.append(res)
             for f in res.flags:
@@ -344,7 +359,7 @@ def run_closed_loop(
     replan_stats = {
         "replans": len(replan_ms),
         "infeasible_replans": infeasible,
-        "replan_ms": replan_ms,
+        "replan_ms": replan_ms if latency_clock is None else None,
     }
     summary = score(log, replan_stats=replan_stats)
     miss, yaw_err = waypoint_passes(t, own, course, waypoints, summary["waypoint_reached_s"])
@@ -392,8 +407,10 @@ def run_scenario(scenario: object, *, arm: str = "swerve", seed: int = 0, **kw) 
       from where it is to the current waypoint and then the mission again.
 
     Deterministic for the same inputs: the planner's clock is frozen unless ``clock=`` is given
-    (its optimiser is bounded by its evaluation budget, never by wall time); ``replan_ms`` holds
-    the latencies read from that clock. ``use_vo=`` (older callers) picks ``swerve``/``no-vo``.
+    (its optimiser is bounded by its evaluation budget, never by wall time); ``replan_ms``
+    holds each replan's wall latency (``time.perf_counter``, measured, not part of the summary,
+    whose ``replan_ms_p50``/``p99`` are None) unless ``latency_clock=None`` is passed.
+    ``use_vo=`` (older callers) picks ``swerve``/``no-vo``.
     The loop is planar at the scenario altitude (the ap-avoidance climb/descend action changes
     the ownship altitude): an intruder exists for the planner only while its altitude is within
     ``separation_band_m`` of ours; scoring applies the same band. Sensing is perfect (the
@@ -406,6 +423,7 @@ def run_scenario(scenario: object, *, arm: str = "swerve", seed: int = 0, **kw) 
     if arm not in ARMS:
         raise ValueError(f"run_scenario: unknown arm {arm!r}; arms: {', '.join(ARMS)}")
     ap_params = kw.pop("ap_params", None)
+    kw.setdefault("latency_clock", time.perf_counter)
     ac = scenario.aircraft
     limits = PlanningLimits(
         airspeed_m_s=float(ac.airspeed_m_s),

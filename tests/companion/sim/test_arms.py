@@ -109,3 +109,13 @@ def test_offline_legs_are_remembered_per_mission_and_fly_the_same():
     assert np.array_equal(a.own_m, b.own_m) and np.array_equal(a.own_m, c.own_m)
     d = run_closed_loop(wps, (), (), cfg, duration_s=30.0, seed=3)  # another seed: its own
     assert len(planner_mod._LEGS_CACHE) == 2 and d.summary["scenario"] == a.summary["scenario"]
+
+
+def test_wall_latencies_are_measured_beside_a_deterministic_summary():
+    sc = load_builtin("head-on")
+    r = run_scenario(sc, arm="swerve", duration_s=10.0)
+    assert r.replan_ms.size == r.replans == r.summary["replans"] == 101
+    assert np.all(r.replan_ms > 0.0)  # measured on the wall clock
+    assert r.summary["replan_ms_p50"] is None and r.summary["replan_ms_p99"] is None
+    frozen = run_scenario(sc, arm="swerve", duration_s=10.0, latency_clock=None)
+    assert np.all(frozen.replan_ms == 0.0)  # the planner's own (frozen) clock
