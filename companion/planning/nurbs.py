@@ -104,9 +104,7 @@ class NurbsCurve:
         object.__setattr__(self, "_homogeneous", H)
 
     @classmethod
-    def _trusted(
-        cls, P: np.ndarray, w: np.ndarray, degree: int, knots: np.ndarray
-    ) -> NurbsCurve:
+    def _trusted(cls, P: np.ndarray, w: np.ndarray, degree: int, knots: np.ndarray) -> NurbsCurve:
         """A curve from arrays this module computed itself (a split, a knot insertion): the
         same object the constructor builds, without re-validating what is valid by
         construction (the per-replan cut builds two curves at 10 Hz)."""
