@@ -47,6 +47,9 @@ Modelled, as in the source:
 - ASCEND_OR_DESCEND (``handle_avoidance_vertical``): climb (altitude demand 10 m above us at
   every update) if we are above the obstacle, else descend if we are above the RTL altitude
   (``ALT_HOLD_RTL``, 100 m), else no action; the guided point stays where the mode was entered.
+  As in the source, "above the RTL altitude" compares our altitude above mean sea level with
+  the RTL altitude (which is relative to home): with home above 100 m AMSL it always descends
+  (``home_amsl_m``; the kinematic loop gives the scenario origin's).
 - recovery ``AVD_F_RCVRY``: 0 stay in AVOID_ADSB, 1 resume the previous mode, 2 RTL, 3 resume
   AUTO if that was the previous mode, else stay. Resuming AUTO restarts the current mission
   waypoint with cross-tracking off (``Mode::enter``: ``next_wp_crosstrack = false``), so the
@@ -113,6 +116,7 @@ class AvoidanceParams:
     warn_dist_z_m: float = 300.0
     fail_alt_min_m: float = 0.0
     rtl_altitude_m: float = 100.0  # ALT_HOLD_RTL (cm 10000)
+    home_amsl_m: float = 0.0  # the altitudes given are above home; descend compares AMSL
     climb_rate_m_s: float = 5.0  # TECS_CLMB_MAX
     sink_rate_m_s: float = 5.0  # TECS_SINK_MAX
 
@@ -299,7 +303,7 @@ class ApAvoidance:
             if own_alt > -float(ob.ned[2]):
                 self._guided_alt = own_alt + ALT_STEP_M
                 return action
-            if own_alt > self.p.rtl_altitude_m:
+            if self.p.home_amsl_m + own_alt > self.p.rtl_altitude_m:
                 self._guided_alt = own_alt - ALT_STEP_M
                 return action
             return ACTION_NONE

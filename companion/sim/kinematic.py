@@ -447,7 +447,8 @@ def run_scenario(scenario: object, *, arm: str = "swerve", seed: int = 0, **kw) 
     if arm in ("unmitigated", "ap-avoidance"):
         kw["plan_traffic"] = False
     if arm == "ap-avoidance":
-        kw.setdefault("avoidance", ApAvoidance(ap_params or AvoidanceParams()))
+        home = float(scenario.origin.alt_amsl_m)
+        kw.setdefault("avoidance", ApAvoidance(ap_params or AvoidanceParams(home_amsl_m=home)))
     return run_closed_loop(
         wps,
         scenario.traffic,

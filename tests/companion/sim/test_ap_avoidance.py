@@ -108,6 +108,13 @@ def test_climb_or_descend_action():
     above = [(1, np.array([1000.0, 100.0, -140.0]), np.array([-25.0, 0.0, 0.0]))]
     cmd = av.update(0.0, OWN, OWN_V, above)  # 120 m > RTL altitude 100 m: descend
     assert cmd.guided_alt_m == pytest.approx(110.0)
+    low = np.array([0.0, 0.0, -50.0])  # 50 m above home: below the RTL altitude ...
+    lower = [(1, np.array([1000.0, 100.0, -60.0]), np.array([-25.0, 0.0, 0.0]))]
+    av = ApAvoidance(AvoidanceParams(fail_action=ACTION_ASCEND_OR_DESCEND))
+    assert av.update(0.0, low, OWN_V, lower).action == 0  # no action at a sea-level home
+    # ... but the source compares the AMSL altitude with it: home at 850 m AMSL descends
+    av = ApAvoidance(AvoidanceParams(fail_action=ACTION_ASCEND_OR_DESCEND, home_amsl_m=850.0))
+    assert av.update(0.0, low, OWN_V, lower).guided_alt_m == pytest.approx(40.0)
 
 
 def test_unmodelled_settings_are_refused():

@@ -62,9 +62,8 @@ def test_ap_avoidance_climb_action_changes_altitude_only_while_avoiding():
     av = ApAvoidance(AvoidanceParams(fail_action=2))
     r = run_scenario(sc, arm="ap-avoidance", avoidance=av)
     alt = -r.truth.own_ned[:, 2]
-    # co-altitude, so not above it: it descends (120 m is above the 100 m RTL altitude) ...
+    # co-altitude, so not above it: it descends (at 850 m AMSL, "above the RTL altitude") ...
     assert alt.max() == sc.altitude_m and alt.min() < sc.altitude_m - 10.0
-    assert alt.min() >= 100.0 - 10.0  # ... not below the RTL altitude by more than one step
     assert alt[0] == sc.altitude_m and abs(alt[-1] - sc.altitude_m) < 1e-9  # and comes back
     assert "avoid action 2" in [w for _, w in av.events]
 
