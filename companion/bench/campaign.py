@@ -9,8 +9,11 @@ aircraft will be, any approach angle, 15-45 m/s, one or two legs with a turn up 
 no zones) -- the stand-in for the campaign's encounter model until it is pointed at one.
 Output: one JSON-able dict; ``describe`` renders it. Progress goes to stderr.
 
-Measured per arm, one process, one core: CPU seconds per encounter (``time.process_time``, so
-other processes on a shared machine do not inflate it; wall seconds beside it), encounters per
+Measured per arm, one process, one core, each encounter flown by every arm in turn (the first
+arm pays the mission's offline path search, the others find it remembered, as in a campaign
+worker that flies one encounter's arms together): CPU seconds per encounter
+(``time.process_time``: less sensitive than wall time to other processes on a shared machine,
+though not immune; wall seconds beside it), encounters per
 minute per core (60 / mean CPU seconds), simulated seconds per CPU second, replan wall latency
 p50/p99 over all replans (measured beside the frozen clock), and the projection
 ``hours_10000_on_2_cores`` (10,000 encounters of the sample's mix on two such cores). The
@@ -147,17 +150,16 @@ def measure(
     ``duration_s``); per-arm speed and outcome figures and the per-encounter rows."""
     from companion.sim.kinematic import run_scenario
 
-    out = {}
-    for arm in arms:
-        rows = []
-        latencies = []
-        for sc in scenarios:
+    rows_by_arm: dict[str, list] = {arm: [] for arm in arms}
+    latencies: dict[str, list] = {arm: [] for arm in arms}
+    for sc in scenarios:  # each encounter with every arm in turn, as a campaign worker does
+        for arm in arms:
             c0, w0 = time.process_time(), time.perf_counter()
             r = run_scenario(sc, arm=arm, seed=seed, **kw)
             cpu, wall = time.process_time() - c0, time.perf_counter() - w0
             s = r.summary
-            latencies.append(np.asarray(r.replan_ms, dtype=float))
-            rows.append(
+            latencies[arm].append(np.asarray(r.replan_ms, dtype=float))
+            rows_by_arm[arm].append(
                 {
                     "scenario": sc.name,
                     "cpu_s": cpu,
@@ -176,6 +178,10 @@ def measure(
                     f"  LoS {s['losses_of_separation']}",
                     file=sys.stderr,
                 )
+    out = {}
+    for arm in arms:
+        rows = rows_by_arm[arm]
+        lat = np.concatenate(latencies[arm]) if rows else np.zeros(0)
         cpu = [r["cpu_s"] for r in rows]
         sim = sum(r["sim_s"] for r in rows)
         per_min = 60.0 * len(rows) / sum(cpu) if sum(cpu) > 0 else math.inf
@@ -190,12 +196,8 @@ def measure(
             "encounters_per_min_per_core": per_min,
             "sim_s_per_cpu_s": sim / sum(cpu) if sum(cpu) > 0 else math.inf,
             "hours_10000_on_2_cores": 10000.0 / (2.0 * per_min) / 60.0,
-            "replan_ms_p50": float(np.percentile(np.concatenate(latencies), 50))
-            if sum(x.size for x in latencies)
-            else None,
-            "replan_ms_p99": float(np.percentile(np.concatenate(latencies), 99))
-            if sum(x.size for x in latencies)
-            else None,
+            "replan_ms_p50": float(np.percentile(lat, 50)) if lat.size else None,
+            "replan_ms_p99": float(np.percentile(lat, 99)) if lat.size else None,
             "encounters_with_los": sum(r["los"] > 0 for r in rows),
             "min_separation_m": min(seps) if seps else None,
             "incursions": sum(r["incursions"] for r in rows),

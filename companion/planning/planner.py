@@ -78,7 +78,7 @@ def clustered(ctrl_m: np.ndarray, ratio: float = 0.2) -> bool:
 
 
 _LEGS_CACHE: dict = {}
-LEGS_CACHE_SIZE = 32
+LEGS_CACHE_SIZE = 256
 
 
 def offline_legs(
