@@ -1,4 +1,5 @@
-"""``swerve bench nurbs|optimizer|planner|sitl|soak [--json] [--quick] [--duration-s S]``.
+"""``swerve bench nurbs|optimizer|planner|sitl|soak|campaign [--json] [--quick]
+[--duration-s S] [--scenarios FILE...]``.
 
 Each benchmark module exposes ``run(quick: bool) -> dict`` returning one JSON-able object
 (figures plus the anchor measured in the same run) and ``describe(result) -> str`` for people.
@@ -21,6 +22,7 @@ BENCHES: dict[str, str] = {
     "planner": "companion.bench.planner",
     "sitl": "fdm.bench",
     "soak": "companion.bench.soak",
+    "campaign": "companion.bench.campaign",
 }
 
 
@@ -34,6 +36,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="S",
         help="soak only: vehicle seconds to fly (default 3600; 120 with --quick)",
+    )
+    parser.add_argument(
+        "--scenarios",
+        nargs="+",
+        metavar="FILE",
+        help="campaign only: fly these scenario files instead of the fixed sample",
     )
 
 
@@ -54,6 +62,19 @@ def run(args: argparse.Namespace) -> int:
             print(f"swerve bench: --duration-s must be > 0, got {args.duration_s}", file=sys.stderr)
             return 2
         extra["duration_s"] = args.duration_s
+    scenario_files = getattr(args, "scenarios", None)
+    if scenario_files and args.which != "campaign":
+        print("swerve bench: --scenarios is for 'campaign' only", file=sys.stderr)
+        return 2
+    if scenario_files:
+        from mission.scenario import load_scenario
+        from mission.scenario_types import ScenarioError
+
+        try:
+            extra["scenarios"] = [load_scenario(f) for f in scenario_files]
+        except (ScenarioError, OSError) as exc:
+            print(f"swerve bench: {exc}", file=sys.stderr)
+            return 2
     result = module.run(quick=args.quick, **extra)
     if args.json:
         print(json.dumps(result, sort_keys=True))
