@@ -43,6 +43,7 @@ __all__ = [
     "straight_leg",
     "plan_leg",
     "plan_legs",
+    "offline_legs",
     "refine",
     "direct_from_cut",
 ]
@@ -264,3 +265,34 @@ def plan_legs(
             )
         )
     return legs
+
+
+_LEGS_CACHE: dict = {}
+LEGS_CACHE_SIZE = 256
+
+
+def offline_legs(
+    waypoints: tuple[Waypoint, ...],
+    limits: PlanningLimits,
+    zones: ZoneSet,
+    *,
+    seed: int,
+    max_evals: int,
+) -> list[LegPlan]:
+    """``plan_legs`` of the mission, remembered for the last ``LEGS_CACHE_SIZE`` missions of
+    this process: the offline search (up to ``offline_evals`` evaluations per leg that needs
+    it, seconds) is a pure function of these arguments -- traffic plays no part, so neither
+    does ``use_vo`` -- and a campaign flies each encounter once per arm. The legs are
+    immutable; the same seed gives the same legs whether computed or remembered."""
+    try:
+        key = (tuple(waypoints), replace(limits, use_vo=True), zones, seed, max_evals)
+        hash(key)
+    except TypeError:  # an unhashable part: compute every time
+        return plan_legs(waypoints, limits, zones, seed=seed, max_evals=max_evals)
+    legs = _LEGS_CACHE.get(key)
+    if legs is None:
+        legs = plan_legs(waypoints, limits, zones, seed=seed, max_evals=max_evals)
+        if len(_LEGS_CACHE) >= LEGS_CACHE_SIZE:
+            _LEGS_CACHE.pop(next(iter(_LEGS_CACHE)))
+        _LEGS_CACHE[key] = legs
+    return list(legs)

@@ -46,7 +46,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -59,7 +59,7 @@ from companion.planning.acceptance import (
     previous_holds,
 )
 from companion.planning.candidates import warm_start_population
-from companion.planning.initial_path import LegPlan, Waypoint, direct_from_cut, plan_legs
+from companion.planning.initial_path import LegPlan, Waypoint, direct_from_cut, offline_legs
 from companion.planning.lshade import LshadeResult, lshade_cop
 from companion.planning.nurbs import NurbsCurve
 from companion.planning.problem import CurveProblem, Intruders, PlanningLimits
@@ -75,37 +75,6 @@ def clustered(ctrl_m: np.ndarray, ratio: float = 0.2) -> bool:
     """Are some consecutive control points (n, 2) closer than ``ratio`` x the median gap?"""
     gaps = np.linalg.norm(np.diff(np.asarray(ctrl_m, dtype=float), axis=0), axis=1)
     return bool(gaps.size) and float(gaps.min()) < ratio * float(np.median(gaps))
-
-
-_LEGS_CACHE: dict = {}
-LEGS_CACHE_SIZE = 256
-
-
-def offline_legs(
-    waypoints: tuple[Waypoint, ...],
-    limits: PlanningLimits,
-    zones: ZoneSet,
-    *,
-    seed: int,
-    max_evals: int,
-) -> list[LegPlan]:
-    """``plan_legs`` of the mission, remembered for the last ``LEGS_CACHE_SIZE`` missions of
-    this process: the offline search (up to ``offline_evals`` evaluations per leg that needs
-    it, seconds) is a pure function of these arguments -- traffic plays no part, so neither
-    does ``use_vo`` -- and a campaign flies each encounter once per arm. The legs are
-    immutable; the same seed gives the same legs whether computed or remembered."""
-    try:
-        key = (tuple(waypoints), replace(limits, use_vo=True), zones, seed, max_evals)
-        hash(key)
-    except TypeError:  # an unhashable part: compute every time
-        return plan_legs(waypoints, limits, zones, seed=seed, max_evals=max_evals)
-    legs = _LEGS_CACHE.get(key)
-    if legs is None:
-        legs = plan_legs(waypoints, limits, zones, seed=seed, max_evals=max_evals)
-        if len(_LEGS_CACHE) >= LEGS_CACHE_SIZE:
-            _LEGS_CACHE.pop(next(iter(_LEGS_CACHE)))
-        _LEGS_CACHE[key] = legs
-    return list(legs)
 
 
 @dataclass(frozen=True)

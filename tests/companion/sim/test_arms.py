@@ -93,21 +93,21 @@ def test_max_deviation_is_measured_from_the_fly_by_path():
 
 
 def test_offline_legs_are_remembered_per_mission_and_fly_the_same():
-    from companion.planning import planner as planner_mod
+    from companion.planning import initial_path as legs_mod
     from companion.planning.planner import PlannerConfig
     from companion.sim.kinematic import run_closed_loop
 
     wps = [Waypoint(0.0, 0.0, 0.0), Waypoint(1200.0, 0.0), Waypoint(1500.0, 900.0)]
     cfg = PlannerConfig(offline_evals=600)  # the turn needs the offline search
-    planner_mod._LEGS_CACHE.clear()
+    legs_mod._LEGS_CACHE.clear()
     a = run_closed_loop(wps, (), (), cfg, duration_s=30.0, seed=2)
-    assert len(planner_mod._LEGS_CACHE) == 1
+    assert len(legs_mod._LEGS_CACHE) == 1
     b = run_closed_loop(wps, (), (), cfg, duration_s=30.0, seed=2)  # remembered
-    planner_mod._LEGS_CACHE.clear()
+    legs_mod._LEGS_CACHE.clear()
     c = run_closed_loop(wps, (), (), cfg, duration_s=30.0, seed=2, use_vo=False)  # recomputed
     assert np.array_equal(a.own_m, b.own_m) and np.array_equal(a.own_m, c.own_m)
     d = run_closed_loop(wps, (), (), cfg, duration_s=30.0, seed=3)  # another seed: its own
-    assert len(planner_mod._LEGS_CACHE) == 2 and d.summary["scenario"] == a.summary["scenario"]
+    assert len(legs_mod._LEGS_CACHE) == 2 and d.summary["scenario"] == a.summary["scenario"]
 
 
 def test_wall_latencies_are_measured_beside_a_deterministic_summary():
