@@ -100,7 +100,9 @@ def _plot(path: Path, rows: list[dict], summary: list[dict], arms: list[str], cf
     lo = np.array([100 * s["los"]["lo"] for s in alls])
     hi = np.array([100 * s["los"]["hi"] for s in alls])
     ax[0].bar(x, rate, color="tab:blue", alpha=0.7)
-    ax[0].errorbar(x, rate, yerr=[rate - lo, hi - rate], fmt="none", ecolor="k", capsize=4)
+    # the interval holds the estimate; a rounding step outside it (k == n: hi = 1 - 1e-16) is 0
+    err = np.maximum([rate - lo, hi - rate], 0.0)
+    ax[0].errorbar(x, rate, yerr=err, fmt="none", ecolor="k", capsize=4)
     ax[0].set_xticks(x, [s["arm"] for s in alls])
     ax[0].set_ylabel("encounters with a loss of separation (%)")
     ax[0].set_title("LoS rate per arm (95 % Wilson interval)")

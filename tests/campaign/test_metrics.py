@@ -69,3 +69,13 @@ def test_per_arm_figures_on_hand_made_rows():
     assert out[("dense", "swerve")]["los"]["k"] == 0
     assert out[("dense", "unmitigated")]["nmac"]["k"] == 1
     assert [c for c, a in out if a == "swerve"] == ["all", "standard", "dense", "clear"]
+
+
+def test_wilson_interval_holds_the_estimate_at_the_extremes():
+    from companion.campaign.metrics import wilson_interval
+
+    for n in (1, 7, 50, 10_000):
+        lo, hi = wilson_interval(n, n)
+        assert 0.0 < lo < 1.0 and hi == pytest.approx(1.0, abs=1e-12)
+        lo, hi = wilson_interval(0, n)
+        assert lo == pytest.approx(0.0, abs=1e-12) and 0.0 < hi < 1.0
