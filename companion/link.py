@@ -62,6 +62,7 @@ __all__ = [
     "DEFAULT_STREAM_RATES_HZ",
     "DROP_COUNTERS",
     "Exchange",
+    "HomeWait",
     "Link",
     "LinkConfig",
     "LinkError",
@@ -482,15 +483,18 @@ def converse(
     exchange.raise_for_error()
 
 
-class _HomeWait:
-    """Over once the decoder knows the vehicle's home; sends nothing."""
+class HomeWait:
+    """A :func:`converse` exchange over once the decoder knows the vehicle's home — with
+    ``new``, a HOME_POSITION other than the one it held at the start; sends nothing."""
 
-    def __init__(self, decoder: Decoder) -> None:
+    def __init__(self, decoder: Decoder, *, new: bool = False) -> None:
         self._decoder = decoder
+        self._old = decoder.home if new else None
 
     @property
     def finished(self) -> bool:
-        return self._decoder.home is not None
+        home = self._decoder.home
+        return home is not None and home is not self._old
 
     def start(self, now_s: float) -> list:
         return []
@@ -508,7 +512,7 @@ class _HomeWait:
 def wait_home(link: Link, decoder: Decoder, sink, timeout_s: float) -> None:
     """Pump until HOME_POSITION has been seen (LinkError on timeout)."""
     try:
-        converse(link, decoder, _HomeWait(decoder), sink, poll_s=0.05, timeout_s=timeout_s)
+        converse(link, decoder, HomeWait(decoder), sink, poll_s=0.05, timeout_s=timeout_s)
     except LinkError:
         raise LinkError(f"no HOME_POSITION from the vehicle within {timeout_s:g} s") from None
 

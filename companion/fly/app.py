@@ -49,31 +49,6 @@ def resolve_settings(args, scenario) -> AircraftSettings:
     return AircraftSettings(**base)
 
 
-class _NewHome:
-    """A :func:`companion.link.converse` exchange over once a HOME_POSITION other than the
-    one the decoder held at the start has been decoded."""
-
-    def __init__(self, decoder) -> None:
-        self._decoder = decoder
-        self._old = decoder.home
-
-    @property
-    def finished(self) -> bool:
-        return self._decoder.home is not None and self._decoder.home is not self._old
-
-    def start(self, now_s: float) -> list:
-        return []
-
-    def handle(self, msg, now_s: float) -> list:
-        return []
-
-    def tick(self, now_s: float) -> list:
-        return []
-
-    def raise_for_error(self) -> None:
-        pass
-
-
 def resync_after_reboot(
     runner, *, vehicle_mission: bool, scenario, rebuild, say, timeout_s: float = 10.0
 ) -> list:
@@ -82,12 +57,14 @@ def resync_after_reboot(
     (``rebuild`` makes its plan source). Returns the values decoded meanwhile. Raises the
     link's / transfer's errors (the runner counts them and keeps its plan)."""
     from companion.fly.flight_plan import plan_from_mission, with_yaws_from
-    from companion.link import converse, download
+    from companion.link import HomeWait, converse, download
     from mission.conventions import MISSION_TYPE_MISSION
 
     link, decoder = runner.link, runner.decoder
     backlog: list = []
-    converse(link, decoder, _NewHome(decoder), backlog.append, poll_s=0.05, timeout_s=timeout_s)
+    converse(
+        link, decoder, HomeWait(decoder, new=True), backlog.append, poll_s=0.05, timeout_s=timeout_s
+    )
     home = decoder.home
     say(f"autopilot rebooted: home re-read ({home.lat_deg:.7f}, {home.lon_deg:.7f})")
     if not vehicle_mission:
