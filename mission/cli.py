@@ -138,6 +138,29 @@ def signing_from_args(args: argparse.Namespace):
     return Signing(load_key(args.signing_key), clock=time.time, allow_unsigned=allow)
 
 
+def connect_vehicle(args: argparse.Namespace, signing, err):
+    """Open ``--connect`` (signed with ``signing``) and wait for the vehicle's HEARTBEAT:
+    ``(conn, sysid, compid)``, or the exit code after ``err`` said why — 2 when the URL does not
+    open, 1 when no vehicle answered (the connection is then closed)."""
+    from mission.transfer import MissionTransferError
+    from mission.transfer.driver import open_connection, wait_vehicle_heartbeat
+
+    try:
+        conn = open_connection(
+            args.connect, args.source_system, args.source_component, signing=signing
+        )
+    except Exception as exc:  # pymavlink raises assorted types for bad URLs
+        err(f"cannot open --connect {args.connect!r}: {exc}")
+        return 2
+    try:
+        sysid, compid = wait_vehicle_heartbeat(conn, args.timeout, args.sysid)
+    except MissionTransferError as exc:
+        err(f"{exc} on {args.connect}")
+        conn.close()
+        return 1
+    return conn, sysid, compid
+
+
 def _err(text: str) -> None:
     print(f"swerve mission: {text}", file=sys.stderr)
 
@@ -213,7 +236,7 @@ def _parts_of(plan: object, kinds: list[str]) -> list[tuple[str, object]]:
 
 def _talk(args: argparse.Namespace, plan: object) -> int:
     from mission.transfer import MissionTransferError
-    from mission.transfer.driver import MissionTransfer, open_connection, wait_vehicle_heartbeat
+    from mission.transfer.driver import MissionTransfer
 
     kinds = _selected(args.type)
     parts = _parts_of(plan, kinds) if plan is not None else []
@@ -225,19 +248,11 @@ def _talk(args: argparse.Namespace, plan: object) -> int:
     except ValueError as exc:
         _err(str(exc))
         return 2
+    opened = connect_vehicle(args, signing, _err)
+    if isinstance(opened, int):
+        return opened
+    conn, sysid, compid = opened
     try:
-        conn = open_connection(
-            args.connect, args.source_system, args.source_component, signing=signing
-        )
-    except Exception as exc:  # pymavlink raises assorted types for bad URLs
-        _err(f"cannot open --connect {args.connect!r}: {exc}")
-        return 2
-    try:
-        try:
-            sysid, compid = wait_vehicle_heartbeat(conn, args.timeout, args.sysid)
-        except MissionTransferError as exc:
-            _err(f"{exc} on {args.connect}")
-            return 1
         if args.compid is not None:
             compid = args.compid
         transfer = MissionTransfer(conn, sysid, compid, heartbeat_s=1.0)

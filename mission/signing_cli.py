@@ -56,7 +56,7 @@ def _err(text: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from mission.cli import signing_from_args
+    from mission.cli import connect_vehicle, signing_from_args
     from mission.signing import Signing, load_key, mavlink_timestamp
 
     try:
@@ -68,22 +68,11 @@ def run(args: argparse.Namespace) -> int:
     if args.signing_command == "remove" and current is None:
         _err("remove needs the vehicle's current key (--signing-key FILE)")
         return 2
-    from mission.transfer import MissionTransferError
-    from mission.transfer.driver import open_connection, wait_vehicle_heartbeat
-
+    opened = connect_vehicle(args, current, _err)
+    if isinstance(opened, int):
+        return opened
+    conn, sysid, compid = opened
     try:
-        conn = open_connection(
-            args.connect, args.source_system, args.source_component, signing=current
-        )
-    except Exception as exc:  # pymavlink raises assorted types for bad URLs
-        _err(f"cannot open --connect {args.connect!r}: {exc}")
-        return 2
-    try:
-        try:
-            sysid, compid = wait_vehicle_heartbeat(conn, args.timeout, args.sysid)
-        except MissionTransferError as exc:
-            _err(f"{exc} on {args.connect}")
-            return 1
         stamp = mavlink_timestamp(time.time()) if any(new_key) else 0
         conn.mav.setup_signing_send(sysid, compid, list(new_key), stamp)
         proof = Signing(new_key if any(new_key) else None, clock=time.time)
