@@ -1,9 +1,9 @@
-"""MAVLink and ArduPlane facts both sides share, each named once.
+"""MAVLink, ArduPlane and PX4 facts both sides share, each named once.
 
 The companion past its decode edge, the SITL and the mission files all use these names instead
 of pymavlink's ``MAV_*`` constants, so a fact (which frames are global, what their altitude is
-measured from, which mission items are flown as waypoints, ArduPlane's mode numbers, the
-default acceptance radius) has one definition. Pure: constants and one conversion.
+measured from, which mission items are flown as waypoints, ArduPlane's mode numbers, PX4's
+custom-mode encoding, the default acceptance radius) has one definition. Pure: constants and one conversion.
 
 Altitude frames: GLOBAL / GLOBAL_INT are AMSL; GLOBAL_RELATIVE_ALT(_INT) are above home; the
 terrain frames are above the terrain. Neither Swerve side has a terrain database, so terrain
@@ -14,6 +14,7 @@ is the one place that rule lives.
 from __future__ import annotations
 
 import enum
+from typing import NamedTuple
 
 from pymavlink.dialects.v20 import ardupilotmega as _mav
 
@@ -51,9 +52,19 @@ __all__ = [
     "MISSION_TYPE_MISSION",
     "MISSION_TYPE_RALLY",
     "WAYPOINT_COMMANDS",
+    "AUTOPILOT_ARDUPILOT",
+    "AUTOPILOT_PX4",
+    "AUTOPILOTS",
+    "PX4_COM_OF_LOSS_T_DEFAULT_S",
+    "PX4_MODES",
+    "Px4Mode",
     "altitude_above_origin_m",
     "altitude_amsl_m",
     "arduplane_mode_name",
+    "autopilot_name",
+    "px4_custom_mode",
+    "px4_mode_from_custom",
+    "px4_mode_name",
 ]
 
 # -- coordinate frames -------------------------------------------------------------------------
@@ -171,3 +182,86 @@ ARDUPLANE_MODE_NUMBERS: dict[str, int] = {name: num for num, name in ARDUPLANE_M
 def arduplane_mode_name(custom_mode: int) -> str:
     """ArduPlane's name for a custom_mode number (``MODE<n>`` when unknown)."""
     return ARDUPLANE_MODES.get(int(custom_mode), f"MODE{int(custom_mode)}")
+
+
+# -- autopilots --------------------------------------------------------------------------------
+#: HEARTBEAT.autopilot values of the two autopilots Swerve speaks to (MAV_AUTOPILOT).
+AUTOPILOT_ARDUPILOT = _mav.MAV_AUTOPILOT_ARDUPILOTMEGA
+AUTOPILOT_PX4 = _mav.MAV_AUTOPILOT_PX4
+#: ``--autopilot`` names -> HEARTBEAT.autopilot.
+AUTOPILOTS: dict[str, int] = {"ardupilot": AUTOPILOT_ARDUPILOT, "px4": AUTOPILOT_PX4}
+
+
+def autopilot_name(heartbeat_autopilot: int) -> str | None:
+    """``"ardupilot"`` / ``"px4"`` for a HEARTBEAT.autopilot value, None for any other."""
+    for name, value in AUTOPILOTS.items():
+        if int(heartbeat_autopilot) == value:
+            return name
+    return None
+
+
+# -- PX4 ---------------------------------------------------------------------------------------
+# PX4 packs its mode into HEARTBEAT.custom_mode as a main mode in bits 16-23 and, for the AUTO
+# main mode, a sub mode in bits 24-31 (px4_custom_mode.h); DO_SET_MODE takes them as param2
+# (main) and param3 (sub) with MAV_MODE_FLAG_CUSTOM_MODE_ENABLED in param1.
+PX4_MAIN_MANUAL = 1
+PX4_MAIN_ALTCTL = 2
+PX4_MAIN_POSCTL = 3
+PX4_MAIN_AUTO = 4
+PX4_MAIN_ACRO = 5
+PX4_MAIN_OFFBOARD = 6
+PX4_MAIN_STABILIZED = 7
+
+PX4_SUB_AUTO_READY = 1
+PX4_SUB_AUTO_TAKEOFF = 2
+PX4_SUB_AUTO_LOITER = 3
+PX4_SUB_AUTO_MISSION = 4
+PX4_SUB_AUTO_RTL = 5
+PX4_SUB_AUTO_LAND = 6
+
+
+class Px4Mode(NamedTuple):
+    """A PX4 mode as ``(main, sub)``; ``sub`` is 0 outside AUTO."""
+
+    main: int
+    sub: int = 0
+
+
+#: PX4's modes by the names its ground stations show (QGroundControl / MAVSDK).
+PX4_MODES: dict[str, Px4Mode] = {
+    "MANUAL": Px4Mode(PX4_MAIN_MANUAL),
+    "ALTCTL": Px4Mode(PX4_MAIN_ALTCTL),
+    "POSCTL": Px4Mode(PX4_MAIN_POSCTL),
+    "ACRO": Px4Mode(PX4_MAIN_ACRO),
+    "OFFBOARD": Px4Mode(PX4_MAIN_OFFBOARD),
+    "STABILIZED": Px4Mode(PX4_MAIN_STABILIZED),
+    "READY": Px4Mode(PX4_MAIN_AUTO, PX4_SUB_AUTO_READY),
+    "TAKEOFF": Px4Mode(PX4_MAIN_AUTO, PX4_SUB_AUTO_TAKEOFF),
+    "HOLD": Px4Mode(PX4_MAIN_AUTO, PX4_SUB_AUTO_LOITER),
+    "MISSION": Px4Mode(PX4_MAIN_AUTO, PX4_SUB_AUTO_MISSION),
+    "RTL": Px4Mode(PX4_MAIN_AUTO, PX4_SUB_AUTO_RTL),
+    "LAND": Px4Mode(PX4_MAIN_AUTO, PX4_SUB_AUTO_LAND),
+}
+_PX4_NAMES: dict[Px4Mode, str] = {mode: name for name, mode in PX4_MODES.items()}
+
+#: COM_OF_LOSS_T's default (s): how long PX4 waits without an offboard setpoint before its
+#: offboard-loss failsafe (COM_OBL_RC_ACT) engages.
+PX4_COM_OF_LOSS_T_DEFAULT_S = 1.0
+
+
+def px4_custom_mode(mode: Px4Mode) -> int:
+    """HEARTBEAT.custom_mode for a PX4 mode."""
+    return (int(mode.main) & 0xFF) << 16 | (int(mode.sub) & 0xFF) << 24
+
+
+def px4_mode_from_custom(custom_mode: int) -> Px4Mode:
+    """The PX4 mode packed in a HEARTBEAT.custom_mode (sub mode kept only in AUTO)."""
+    main = (int(custom_mode) >> 16) & 0xFF
+    sub = (int(custom_mode) >> 24) & 0xFF
+    return Px4Mode(main, sub if main == PX4_MAIN_AUTO else 0)
+
+
+def px4_mode_name(custom_mode: int) -> str:
+    """PX4's name for a HEARTBEAT.custom_mode (``PX4:<main>.<sub>`` when unknown)."""
+    mode = px4_mode_from_custom(custom_mode)
+    return _PX4_NAMES.get(mode, f"PX4:{mode.main}.{mode.sub}")

@@ -48,3 +48,19 @@ def test_altitude_above_origin_follows_the_same_frame_rule():
         assert above(frame, 120.0) == c.altitude_amsl_m(frame, 120.0, 840.0) - 800.0
     with pytest.raises(ValueError, match="not a global frame"):
         above(mavlink.MAV_FRAME_LOCAL_NED, 10.0)
+
+
+def test_px4_custom_mode_packs_main_and_sub_modes_as_px4_does():
+    # px4_custom_mode.h: main mode in bits 16-23, AUTO's sub mode in bits 24-31.
+    assert c.px4_custom_mode(c.PX4_MODES["MISSION"]) == (4 << 16) | (4 << 24)
+    assert c.px4_custom_mode(c.PX4_MODES["OFFBOARD"]) == 6 << 16
+    assert all(c.px4_mode_name(c.px4_custom_mode(m)) == n for n, m in c.PX4_MODES.items())
+    # A sub mode outside AUTO is not part of the mode.
+    assert c.px4_mode_from_custom((6 << 16) | (3 << 24)) == c.PX4_MODES["OFFBOARD"]
+    assert c.px4_mode_name(9 << 16) == "PX4:9.0"
+
+
+def test_autopilot_names_from_heartbeat_values():
+    assert c.autopilot_name(mavlink.MAV_AUTOPILOT_PX4) == "px4"
+    assert c.autopilot_name(mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA) == "ardupilot"
+    assert c.autopilot_name(mavlink.MAV_AUTOPILOT_GENERIC) is None
