@@ -92,6 +92,25 @@ class PathTable:
             object.__setattr__(self, "_seg_cache", seg)
         return seg
 
+    def _lists(self) -> tuple[list, list, list, list, list, list, list]:
+        """The table as Python lists (x, y, ab_x, ab_y, |ab|^2, tangent x, tangent y), cached:
+        the near-window search runs on scalars, cheaper than numpy on a dozen segments."""
+        lists = self.__dict__.get("_list_cache")
+        if lists is None:
+            ab, ab2 = self._segments()
+            p, t = self.points_m, self.tangents
+            lists = (
+                p[:, 0].tolist(),
+                p[:, 1].tolist(),
+                ab[:, 0].tolist(),
+                ab[:, 1].tolist(),
+                ab2.tolist(),
+                t[:, 0].tolist(),
+                t[:, 1].tolist(),
+            )
+            object.__setattr__(self, "_list_cache", lists)
+        return lists
+
     def closest(self, point_m: np.ndarray, hint: int | None = None, window: int = 30):
         """Closest point on the polyline: (index i of segment start, fraction, point (2,),
         unit tangent (2,), arc_m). With a hint only segments within ``window`` are searched
@@ -99,28 +118,47 @@ class PathTable:
         per call; if an edge of that small window wins, the full window, as before)."""
         q = np.asarray(point_m, dtype=float)
         n_seg = self.points_m.shape[0] - 1
-        found = None
         if hint is not None and window > NEAR_WINDOW:
             lo, hi = max(0, hint - NEAR_WINDOW), min(n_seg, hint + NEAR_WINDOW)
-            found = self._argmin(q, lo, hi)
-            if found[0] == 0 and lo > 0 or found[0] == hi - lo - 1 and hi < n_seg:
-                found = None
-        if found is None:
-            if hint is None:
-                lo, hi = 0, n_seg
-            else:
-                lo, hi = max(0, hint - window), min(n_seg, hint + window)
-            found = self._argmin(q, lo, hi)
-            k = found[0]
-            if hint is not None and (k == 0 and lo > 0 or k == hi - lo - 1 and hi < n_seg):
-                return self.closest(q, None)  # the window edge won: search globally
+            if hi > lo:
+                k, fk, cx, cy = self._argmin_scalar(float(q[0]), float(q[1]), lo, hi)
+                if not (k == lo and lo > 0 or k == hi - 1 and hi < n_seg):
+                    return self._at(k, fk, cx, cy)
+        found = None
+        if hint is None:
+            lo, hi = 0, n_seg
+        else:
+            lo, hi = max(0, hint - window), min(n_seg, hint + window)
+        found = self._argmin(q, lo, hi)
+        k = found[0]
+        if hint is not None and (k == 0 and lo > 0 or k == hi - lo - 1 and hi < n_seg):
+            return self.closest(q, None)  # the window edge won: search globally
         k, f, c = found
-        i = lo + k
-        fk = f[k]
+        return self._at(lo + k, float(f[k]), float(c[k, 0]), float(c[k, 1]))
+
+    def _at(self, i: int, fk: float, cx: float, cy: float):
+        """closest()'s result for segment ``i`` at fraction ``fk``, closest point (cx, cy)."""
         tan = (1.0 - fk) * self.tangents[i] + fk * self.tangents[i + 1]
         tan = tan / max(np.linalg.norm(tan), 1e-12)
         arc = self.arc_m[i] + fk * (self.arc_m[i + 1] - self.arc_m[i])
-        return i, float(fk), c[k], tan, float(arc)
+        return i, fk, np.array([cx, cy]), tan, float(arc)
+
+    def _argmin_scalar(self, qx: float, qy: float, lo: int, hi: int):
+        """:meth:`_argmin` over segments [lo, hi) on scalars, the same operations in the same
+        order (so the same bits): (segment index, fraction, closest x, closest y)."""
+        px, py, abx, aby, ab2, _, _ = self._lists()
+        best = None
+        for j in range(lo, hi):
+            ax, ay, bx, by = px[j], py[j], abx[j], aby[j]
+            f = ((qx - ax) * bx + (qy - ay) * by) / ab2[j]
+            f = 0.0 if f < 0.0 else (1.0 if f > 1.0 else f)
+            cx = ax + f * bx
+            cy = ay + f * by
+            dx, dy = cx - qx, cy - qy
+            d2 = dx * dx + dy * dy
+            if best is None or d2 < best[0]:
+                best = (d2, j, f, cx, cy)
+        return best[1], best[2], best[3], best[4]
 
     def _argmin(self, q: np.ndarray, lo: int, hi: int):
         ab_all, ab2_all = self._segments()
@@ -156,23 +194,36 @@ class GuidanceCommand:
     index: int  # closest segment (hint for the next call)
 
 
-def vector_field(
-    table: PathTable, point_m: np.ndarray, params: GuidanceParams, hint: int | None = None
-) -> tuple[np.ndarray, float, float, int]:
-    """Phi (2,) at ``point_m``; also returns (D, arc of p*, segment index)."""
-    i, _, closest, tan, arc = table.closest(point_m, hint)
-    delta = closest - np.asarray(point_m, dtype=float)
-    dist = float(np.hypot(delta[0], delta[1]))
-    normal = delta / dist if dist > 1e-9 else np.zeros(2)
+def _field(table: PathTable, px: float, py: float, params: GuidanceParams, hint: int | None):
+    """Phi / airspeed as scalars (x, y), D, arc of p*, segment index, the tangent at p*."""
+    i, _, closest, tan, arc = table.closest(np.array([px, py]), hint)
+    dx = float(closest[0]) - px
+    dy = float(closest[1]) - py
+    dist = float(np.hypot(dx, dy))
+    nx, ny = (dx / dist, dy / dist) if dist > 1e-9 else (0.0, 0.0)
     g = (2.0 / np.pi) * np.arctan(params.k_f_per_m * dist)
     h = math.sqrt(max(1.0 - g * g, 0.0))
     alpha = 1.0
     if params.open_end and params.fade_m > 0:
         alpha = min(max((table.length_m - arc) / params.fade_m, 0.0), 1.0)
-    phi = g * normal + alpha * h * tan
-    norm = float(np.hypot(phi[0], phi[1]))
-    phi = tan if norm < 1e-9 else phi / norm
-    return params.airspeed_m_s * phi, dist, arc, i
+    ah = alpha * h
+    tx, ty = float(tan[0]), float(tan[1])
+    fx = float(g * nx + ah * tx)
+    fy = float(g * ny + ah * ty)
+    norm = float(np.hypot(fx, fy))
+    if norm < 1e-9:
+        return tx, ty, dist, arc, i
+    return fx / norm, fy / norm, dist, arc, i
+
+
+def vector_field(
+    table: PathTable, point_m: np.ndarray, params: GuidanceParams, hint: int | None = None
+) -> tuple[np.ndarray, float, float, int]:
+    """Phi (2,) at ``point_m``; also returns (D, arc of p*, segment index)."""
+    p = np.asarray(point_m, dtype=float)
+    fx, fy, dist, arc, i = _field(table, float(p[0]), float(p[1]), params, hint)
+    v = params.airspeed_m_s
+    return np.array([v * fx, v * fy]), dist, arc, i
 
 
 def guidance_command(
@@ -185,13 +236,17 @@ def guidance_command(
     """Field, commanded course and saturated turn rate for an aircraft at ``point_m``
     flying ``course_rad`` at the constant airspeed."""
     p = np.asarray(point_m, dtype=float)
-    phi, dist, arc, i = vector_field(table, p, params, hint)
-    psi_r = float(np.arctan2(phi[1], phi[0]))
+    px, py = float(p[0]), float(p[1])
     v = params.airspeed_m_s
-    ahead = p + v * params.dt_ff_s * np.array([math.cos(course_rad), math.sin(course_rad)])
-    phi2, _, _, _ = vector_field(table, ahead, params, i)
-    psi_r_dot = _wrap(float(np.arctan2(phi2[1], phi2[0])) - psi_r) / params.dt_ff_s
+    fx, fy, dist, arc, i = _field(table, px, py, params, hint)
+    phi = (v * fx, v * fy)
+    psi_r = float(np.arctan2(phi[1], phi[0]))
+    lead = v * params.dt_ff_s
+    ax = px + lead * math.cos(course_rad)
+    ay = py + lead * math.sin(course_rad)
+    gx, gy, _, _, _ = _field(table, ax, ay, params, i)
+    psi_r_dot = _wrap(float(np.arctan2(v * gy, v * gx)) - psi_r) / params.dt_ff_s
     omega = psi_r_dot + params.k_psi_per_s * _wrap(psi_r - course_rad)
     limit = v * params.kappa_max_per_m
     omega = float(min(max(omega, -limit), limit))
-    return GuidanceCommand(phi, psi_r, omega, dist, arc, i)
+    return GuidanceCommand(np.array(phi), psi_r, omega, dist, arc, i)

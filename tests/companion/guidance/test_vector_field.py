@@ -70,3 +70,16 @@ def test_open_end_fades_circulation():
     assert abs(phi[0]) < 1e-9 and phi[1] > 22.9  # at the end: straight to the end point
     phi, _, _, _ = vector_field(table, np.array([950.0, 0.0]), params)
     assert phi[0] > 0  # halfway into the fade: still moving along
+
+
+def test_scalar_near_window_search_gives_the_same_bits_as_the_array_search():
+    rng = np.random.default_rng(3)
+    s = np.linspace(0.0, 3.0 * np.pi, 800)
+    table = PathTable.from_points(np.column_stack([300 * np.cos(s) + 100 * s, 300 * np.sin(s)]))
+    for _ in range(2000):
+        j = int(rng.integers(0, 780))
+        q = table.points_m[j] + rng.normal(size=2) * rng.choice([0.1, 5.0, 50.0])
+        lo, hi = j, j + 12
+        k, f, c = table._argmin(q, lo, hi)
+        ks, fs, cx, cy = table._argmin_scalar(float(q[0]), float(q[1]), lo, hi)
+        assert (ks, fs, cx, cy) == (lo + k, float(f[k]), float(c[k, 0]), float(c[k, 1]))
