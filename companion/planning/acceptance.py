@@ -15,6 +15,12 @@ The rules, in order:
 2. **rebase** — the fresh path is feasible and either the previous curve is not or the fresh
    one is shorter: take it. This is the way back from a detour or loop once the conflict is
    gone.
+2b. **nothing to improve** (unless ``improve_when_clear``) — an improvement is due, the
+   previous curve holds and the fresh path is feasible but not shorter: the direct route is
+   clear of every constraint, so the previous curve is already at least as short as any
+   conflict-free route a search around it would look for; keep it without searching
+   (decision VALIDATED, flag "nothing_to_improve"). Improvement searches are for detours
+   whose direct route is blocked.
 3. the search base — the previous curve, except that when it is infeasible, its control points
    are clustered and the fresh path has freedom, the search runs around the fresh path
    ("fresh_base") whenever that violates less, and on every other such step anyway
@@ -88,6 +94,8 @@ class Rules:
     best_effort: bool = True  # both infeasible: fly the less-violating one
     improve_due: bool = False  # a periodic improvement step with traffic in view
     alternate: bool = False  # every other infeasible step: search around the fresh path
+    improve_when_clear: bool = True  # False: rule 2b (no improvement search when the fresh
+    # path is feasible and not shorter)
 
 
 @dataclass(frozen=True)
@@ -124,6 +132,8 @@ def decide(
         and (not feasible0 or fresh.cost < previous.cost - REBASE_MARGIN)
     ):
         return Decision(Action.REBASE, "fresh", frozenset({"rebased"}), feasible0)
+    if feasible0 and not rules.improve_when_clear and fresh is not None and fresh.feasible:
+        return Decision(Action.VALIDATED, flags=frozenset({"nothing_to_improve"}))
     flags: set[str] = set()
     base = previous
     if (

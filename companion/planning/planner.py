@@ -27,9 +27,10 @@ One step (the paper's deliberative loop), each part in its own module:
    the previously accepted variation is folded into the base curve, so Delta-chi = 0 is the
    previous optimum, and the population adds smooth lateral detours and small perturbations
    (:mod:`companion.planning.candidates`). A feasible previous curve gets a shorter budget
-   (``improve_generations``, every ``improve_every``-th step with traffic in view) than an
-   infeasible one; ``deadline_s`` is a hard stop. Tails with fewer than ``min_ctrl`` control
-   points get knots inserted first (same curve, more freedom).
+   (``improve_generations``, every ``improve_every``-th step with traffic in view, and only
+   while the fresh direct path is blocked: acceptance rule 2b) than an infeasible one;
+   ``deadline_s`` is a hard stop. Tails with fewer than ``min_ctrl`` control points get knots
+   inserted first (same curve, more freedom).
 
 The path handed to guidance ends with a straight run-out of ``runout_m`` along the last
 waypoint's yaw (never optimised, not part of the mission), so that the vector field's open-end
@@ -96,6 +97,8 @@ class PlannerConfig:
     runout_m: float = 300.0  # straight continuation past the last waypoint (guidance only)
     keep_tolerance: float = 0.5  # the previous curve counts as feasible up to this violation
     best_effort: bool = True  # previous curve infeasible too: take the less-violating one
+    improve_when_clear: bool = False  # True: improvement searches even when the direct path
+    # from the cut is feasible and not shorter (acceptance rule 2b off)
 
 
 @dataclass(frozen=True)
@@ -252,7 +255,13 @@ class Planner:
             return self._result(now, t0, flags | {"fast_path"})
         self._improve_count += 1
         due = len(intr) > 0 and self._improve_count % cfg.improve_every == 0
-        rules = Rules(cfg.keep_tolerance, cfg.best_effort, due, self._infeasible_steps % 2 == 1)
+        rules = Rules(
+            cfg.keep_tolerance,
+            cfg.best_effort,
+            due,
+            self._infeasible_steps % 2 == 1,
+            cfg.improve_when_clear,
+        )
         if prog.static_ok and not due and traffic_ok(prog.table, intr, lim)[0]:
             return self._result(now, t0, flags | {"validated"}, **seen)
         prog.refine(cfg.min_ctrl, cfg.min_refine_m)
@@ -268,6 +277,8 @@ class Planner:
             problems["fresh"] = self.problem(fresh_curve, intr)
             fresh = self._candidate(problems["fresh"])
         d = decide(previous, fresh, None, rules)
+        if d.action is Action.VALIDATED:
+            return self._result(now, t0, flags | d.flags | {"validated"}, **kept)
         res = None
         if d.action is Action.SEARCH:
             res = self.optimise(problems[d.base], d.previous_feasible, t0)
