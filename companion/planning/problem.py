@@ -36,6 +36,14 @@ violations when any sample violates, else the largest (negative) margin:
      conflict 15-20 s ahead on the current heading is something to turn away from along the
      path rather than an infeasibility of every candidate. (A 10 s cap made the crowded
      closed loops less safe and slower; no cap made most fresh static conflicts infeasible.)
+     ``vo_whole_path`` (default): samples beyond s_tau are checked too, with the minimum
+     horizon -- the same one the samples just inside s_tau get, so the constraint does not
+     jump where a sample enters the window. With the window's edge a cliff (unchecked beyond
+     s_tau), a conflict just past it was invisible, became a violation of tens of metres
+     when the cut moved the sample inside, and the next accepted curve pushed it just past
+     the edge again -- a rescue search at every replan, and the conflict met late. Beyond
+     s_tau each sample is the ownship at its time on the path against the intruder's
+     constant-velocity prediction, extrapolated vo_min_horizon_s along the tangent.
      The paper's literal reading, the full tau from every sample
      (``vo_remaining_horizon=False``), extrapolates each tangent 20 s ahead and rejects most
      ways of passing behind a crossing aircraft (offline runs found no feasible path in
@@ -94,6 +102,7 @@ class PlanningLimits:
     vo_remaining_horizon: bool = True
     vo_min_horizon_s: float = 5.0
     vo_max_horizon_s: float = 15.0
+    vo_whole_path: bool = True
     length_cap_factor: float = 1.5
     length_cap_weight: float = 0.1
 
@@ -157,7 +166,8 @@ def traffic_violation(
     """Traffic violations (N, m, I) in metres at path samples (module docstring, g2).
 
     ``pts`` (N, m, 2) sample points, ``d1`` (N, m, 2) tangents (any length), ``arc`` (N, m) arc
-    length from s = 0. VO on: samples beyond airspeed * horizon get -inf (not checked).
+    length from s = 0. VO on: samples beyond airspeed * horizon get -inf (not checked) unless
+    ``vo_whole_path`` (module docstring, g2).
     """
     R = intr.radius_m
     if not lim.use_vo:
@@ -193,7 +203,8 @@ def traffic_violation(
     px += py
     np.sqrt(px, out=px)
     viol = R - px
-    viol[~(arc <= lim.airspeed_m_s * lim.horizon_s)] = -np.inf
+    if not (lim.vo_whole_path and lim.vo_remaining_horizon):
+        viol[~(arc <= lim.airspeed_m_s * lim.horizon_s)] = -np.inf
     return viol
 
 
@@ -286,6 +297,8 @@ class CurveProblem:
         # (base arc with a margin), about ``vo_spacing_m`` apart
         s_tau = limits.airspeed_m_s * limits.horizon_s
         m_tau = int(min(arc0.size, np.searchsorted(arc0, 1.2 * s_tau) + 2))
+        if limits.vo_whole_path and limits.vo_remaining_horizon:
+            m_tau = arc0.size
         step = max(1, int(round(limits.vo_spacing_m / max(arc0[-1] / (arc0.size - 1), 1e-9))))
         self.vo_idx = np.arange(0, m_tau, step)
         self.base_arc_m = arc0  # (len(geo_idx),) arc length of the base at the s_geo samples

@@ -63,12 +63,15 @@ def intruders_at_cut(
 def traffic_ok(table: CurveTable, intr: Intruders, lim: PlanningLimits) -> tuple[bool, float]:
     """(no traffic violation, summed violation) of the curve sampled in ``table``: a curve
     whose zones and curvature were checked when it was accepted, re-checked against moving
-    traffic without building a problem. VO on, only samples every ``vo_spacing_m`` up to
-    1.2 x the horizon's reach are checked."""
+    traffic without building a problem. VO on, samples every ``vo_spacing_m`` (up to 1.2 x
+    the horizon's reach unless ``vo_whole_path``) are checked."""
     if len(intr) == 0:
         return True, 0.0
     arc = table.arc_m
-    if lim.use_vo:
+    if lim.use_vo and lim.vo_whole_path and lim.vo_remaining_horizon:
+        marks = np.arange(0.0, arc[-1] + lim.vo_spacing_m, lim.vo_spacing_m)
+        idx = np.unique(np.minimum(np.searchsorted(arc, marks), arc.size - 1))
+    elif lim.use_vo:
         marks = np.arange(0.0, 1.2 * lim.airspeed_m_s * lim.horizon_s, lim.vo_spacing_m)
         idx = np.unique(np.minimum(np.searchsorted(arc, marks), arc.size - 1))
     else:
