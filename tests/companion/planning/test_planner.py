@@ -81,7 +81,7 @@ KNOWN_FLAGS = {
     "fast_path", "validated", "rebased", "fresh_base", "no_freedom", "infeasible_kept_previous",
     "infeasible_best_effort", "intruder_inside_safe_radius", "bad_track", "bad_state",
     "waypoint_reached", "mission_complete", "leg_advanced", "final_approach", "leg_resync",
-    "leg_infeasible",
+    "leg_infeasible", "nothing_to_improve",
 }  # fmt: skip
 
 
