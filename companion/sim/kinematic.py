@@ -5,7 +5,8 @@ scenario ``TrafficSpec`` s), a :class:`~companion.planning.planner.PlannerConfig
 and the step sizes. Output: a :class:`ClosedLoopResult` (the flown trajectory, intruder
 trajectories, per-replan statistics and the outcome). Rates: aircraft and guidance at
 1 / dt_s (default 50 Hz), planner every t_s (0.1 s) of simulated time, traffic sensed perfectly
-at every replan (position and velocity valid at that instant). State: all inside one call; the
+at every replan (position and velocity valid at that instant) unless a ``sensor`` applies the
+scenario's sensing model (:mod:`companion.sim.sensing`). State: all inside one call; the
 planner's clock is injected (default: a clock that does not advance, so runs repeat bit for bit
 and no deadline truncates the optimiser; pass ``time.perf_counter`` to measure replan times).
 
@@ -173,6 +174,7 @@ def run_closed_loop(
     plan_traffic: bool = True,
     avoidance: ApAvoidance | None = None,
     latency_clock: Callable[[], float] | None = None,
+    sensor: object | None = None,
 ) -> ClosedLoopResult:
     """Fly the mission from waypoint 0 (on its yaw) until complete or ``duration_s``.
 
@@ -185,7 +187,9 @@ def run_closed_loop(
     ``latency_clock`` (e.g. ``time.perf_counter``): ``replan_ms`` is each ``Planner.step``
     timed with it (wall latency) instead of the planner's own ``elapsed_s``; the summary then
     carries no replan latency figures (``replan_ms_p50``/``p99`` None), so that it stays a pure
-    function of the inputs."""
+    function of the inputs. ``sensor`` (a :class:`companion.sim.sensing.SensedTraffic`): the
+    planner gets its tracks (reports with the scenario's noise, latency and dropouts, through
+    the tracker) instead of the truth at every replan."""
     config = config or PlannerConfig()
     if use_vo is not None:
         config = replace(config, limits=replace(config.limits, use_vo=use_vo))
@@ -271,7 +275,9 @@ def run_closed_loop(
                 now, state.north_m, state.east_m, 0.0, float(v_ne[0]), float(v_ne[1])
             )
             tracks = []
-            if plan_traffic:
+            if plan_traffic and sensor is not None:
+                tracks = sensor.tracks(now, (state.north_m, state.east_m, own_down))
+            elif plan_traffic:
                 tracks = [
                     Track.level(icao, now, pos[k, 0], pos[k, 1], vel[k, 0], vel[k, 1])
                     for icao, _, pos, vel in grid
@@ -413,8 +419,13 @@ def run_scenario(scenario: object, *, arm: str = "swerve", seed: int = 0, **kw) 
     ``use_vo=`` (older callers) picks ``swerve``/``no-vo``.
     The loop is planar at the scenario altitude (the ap-avoidance climb/descend action changes
     the ownship altitude): an intruder exists for the planner only while its altitude is within
-    ``separation_band_m`` of ours; scoring applies the same band. Sensing is perfect (the
-    scenario's range applies; its noise, latency and dropouts are not simulated here)."""
+    ``separation_band_m`` of ours; scoring applies the same band. Sensing (``sensing=``):
+    ``"auto"`` (default) applies the scenario's sensing model when it has noise, latency or
+    dropouts (:mod:`companion.sim.sensing`: ADS-B reports at its rate through the tracker, as
+    in a flight) and otherwise hands the planner the truth at every replan (its range applies;
+    for constant-velocity traffic a perfect report predicted by the tracker is the truth);
+    ``"model"`` always applies it, ``"truth"`` never. The ap-avoidance model hears the truth
+    within range."""
     from companion.planning.problem import PlanningLimits
 
     use_vo = kw.pop("use_vo", None)
@@ -423,6 +434,9 @@ def run_scenario(scenario: object, *, arm: str = "swerve", seed: int = 0, **kw) 
     if arm not in ARMS:
         raise ValueError(f"run_scenario: unknown arm {arm!r}; arms: {', '.join(ARMS)}")
     ap_params = kw.pop("ap_params", None)
+    sensing = kw.pop("sensing", "auto")
+    if sensing not in ("auto", "model", "truth"):
+        raise ValueError(f"run_scenario: sensing must be auto, model or truth, not {sensing!r}")
     kw.setdefault("latency_clock", time.perf_counter)
     ac = scenario.aircraft
     limits = PlanningLimits(
@@ -446,6 +460,21 @@ def run_scenario(scenario: object, *, arm: str = "swerve", seed: int = 0, **kw) 
     config = kw.pop("config", None) or PlannerConfig(limits=limits)
     if arm in ("unmitigated", "ap-avoidance"):
         kw["plan_traffic"] = False
+    sens = getattr(scenario, "sensing", None)
+    if arm in ("swerve", "no-vo") and sens is not None and scenario.traffic:
+        from companion.sim.sensing import SensedTraffic, imperfect
+
+        if sensing == "model" or (sensing == "auto" and imperfect(sens)):
+            kw.setdefault(
+                "sensor",
+                SensedTraffic(
+                    scenario.traffic,
+                    sens,
+                    scenario.origin,
+                    separation_band_m=float(scenario.separation_band_m),
+                    view_range_m=float(sens.range_m),
+                ),
+            )
     if arm == "ap-avoidance":
         home = float(scenario.origin.alt_amsl_m)
         kw.setdefault("avoidance", ApAvoidance(ap_params or AvoidanceParams(home_amsl_m=home)))
