@@ -47,7 +47,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -59,6 +59,7 @@ from companion.planning.acceptance import (
     decide,
     previous_holds,
 )
+from companion.planning.bands import band_curve, resolution
 from companion.planning.candidates import warm_start_population
 from companion.planning.initial_path import LegPlan, Waypoint, direct_from_cut, offline_legs
 from companion.planning.lshade import LshadeResult, lshade_cop
@@ -97,6 +98,8 @@ class PlannerConfig:
     runout_m: float = 300.0  # straight continuation past the last waypoint (guidance only)
     keep_tolerance: float = 0.5  # the previous curve counts as feasible up to this violation
     best_effort: bool = True  # previous curve infeasible too: take the less-violating one
+    bands: bool = False  # rescue steps: the direction-bands curve as fallback / search base
+    band_lookahead_s: float = 30.0
     improve_when_clear: bool = False  # True: improvement searches even when the direct path
     # from the cut is feasible and not shorter (acceptance rule 2b off)
 
@@ -228,6 +231,20 @@ class Planner:
             **fields,
         )
 
+    def _band(self, tail: NurbsCurve, intr: Intruders, problems: dict) -> Candidate | None:
+        """The direction-bands curve from the cut (:mod:`companion.planning.bands`) as a
+        candidate (its problem stored as ``problems["band"]``), or None."""
+        cp = np.asarray(tail.control_points, dtype=float)[:, :2]
+        tan = cp[1] - cp[0]
+        psi0 = float(np.arctan2(tan[1], tan[0]))
+        track, hold, _ = resolution(cp[0], psi0, intr, self.limits, self.config.band_lookahead_s)
+        goal, yaw = self.progress.goal_pose
+        curve = band_curve(tail, track, hold, goal, yaw, self.limits, intr)
+        if curve is None:
+            return None
+        problems["band"] = self.problem(curve, intr)
+        return self._candidate(problems["band"])
+
     @staticmethod
     def _candidate(problem: CurveProblem, with_clusters: bool = False) -> Candidate:
         f, g = problem.evaluate(problem.x0[None, :])
@@ -279,10 +296,31 @@ class Planner:
         d = decide(previous, fresh, None, rules)
         if d.action is Action.VALIDATED:
             return self._result(now, t0, flags | d.flags | {"validated"}, **kept)
+        band = None
+        if d.action is Action.SEARCH and not d.previous_feasible and cfg.bands and len(intr):
+            band = self._band(prog.tail, intr, problems)
+            if (
+                band is not None
+                and band.dim
+                and band.violation
+                < min(previous.violation, np.inf if fresh is None else fresh.violation)
+            ):
+                d = replace(d, base="band", flags=d.flags | {"band_base"})
         res = None
         if d.action is Action.SEARCH:
+            searched = d
             res = self.optimise(problems[d.base], d.previous_feasible, t0)
             d = decide(previous, fresh, Optimised(res.fun, res.violation, res.feasible), rules)
+            if searched.base == "band" and d.action in (Action.ACCEPT, Action.BEST_EFFORT):
+                d = replace(d, base="band", flags=d.flags | searched.flags)
+            elif searched.base == "band" and d.action is not Action.KEEP:
+                d = replace(d, action=Action.KEEP)
+            if band is not None and band.feasible and d.action is not Action.ACCEPT:
+                # the search stayed infeasible: the bands' way out, as it is
+                self._accept(problems["band"], problems["band"].x0, True)
+                taken = dict(changed=True, accepted=True, cost=band.cost, optimised=True, **seen)
+                taken.update(nfev=res.nfev, nit=res.nit)
+                return self._result(now, t0, flags | {"band_resolution"}, **taken)
             self._infeasible_steps += not d.previous_feasible and d.action is not Action.ACCEPT
         flags |= d.flags
         ran = {} if res is None else dict(optimised=True, nfev=res.nfev, nit=res.nit)
