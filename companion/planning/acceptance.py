@@ -15,7 +15,8 @@ The rules, in order:
 2. **rebase** — the fresh path is feasible and either the previous curve is not or the fresh
    one is shorter: take it. This is the way back from a detour or loop once the conflict is
    gone.
-2b. **nothing to improve** (unless ``improve_when_clear``) — an improvement is due, the
+2b. **nothing to improve** (unless ``improve_when_clear``, which the planner sets on every
+   ``clear_improve_every``-th improvement step) — an improvement is due, the
    previous curve holds and the fresh path is feasible but not shorter: the direct route is
    clear of every constraint, so the previous curve is already at least as short as any
    conflict-free route a search around it would look for; keep it without searching

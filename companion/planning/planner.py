@@ -27,8 +27,9 @@ One step (the paper's deliberative loop), each part in its own module:
    the previously accepted variation is folded into the base curve, so Delta-chi = 0 is the
    previous optimum, and the population adds smooth lateral detours and small perturbations
    (:mod:`companion.planning.candidates`). A feasible previous curve gets a shorter budget
-   (``improve_generations``, every ``improve_every``-th step with traffic in view, and only
-   while the fresh direct path is blocked: acceptance rule 2b) than an infeasible one;
+   (``improve_generations``, every ``improve_every``-th step with traffic in view; while the
+   fresh direct path is clear and not shorter only every ``clear_improve_every``-th of those,
+   acceptance rule 2b: such searches gained a median 0.8 m) than an infeasible one;
    ``deadline_s`` is a hard stop. Tails with fewer than ``min_ctrl`` control points get knots
    inserted first (same curve, more freedom).
 
@@ -100,8 +101,8 @@ class PlannerConfig:
     best_effort: bool = True  # previous curve infeasible too: take the less-violating one
     bands: bool = False  # rescue steps: the direction-bands curve as fallback / search base
     band_lookahead_s: float = 30.0
-    improve_when_clear: bool = False  # True: improvement searches even when the direct path
-    # from the cut is feasible and not shorter (acceptance rule 2b off)
+    clear_improve_every: int = 4  # improvement steps while the direct path is clear: every
+    # n-th searches (acceptance rule 2b on the others; 1: all, as before)
 
 
 @dataclass(frozen=True)
@@ -161,6 +162,8 @@ class Planner:
             runout = NurbsCurve(run, np.ones(4), 3)
         self.progress = MissionProgress(self.waypoints, self.legs, runout)
         self._improve_count = 0  # steps that were not a fast path: every improve_every-th
+        self._due_count = 0  # improvement steps due: every clear_improve_every-th searches a
+        # clear direct route too
         self._infeasible_steps = 0  # alternates the search base on infeasible steps
 
     def problem(self, curve: NurbsCurve, intruders: Intruders) -> CurveProblem:
@@ -272,12 +275,13 @@ class Planner:
             return self._result(now, t0, flags | {"fast_path"})
         self._improve_count += 1
         due = len(intr) > 0 and self._improve_count % cfg.improve_every == 0
+        self._due_count += due
         rules = Rules(
             cfg.keep_tolerance,
             cfg.best_effort,
             due,
             self._infeasible_steps % 2 == 1,
-            cfg.improve_when_clear,
+            due and self._due_count % max(1, cfg.clear_improve_every) == 0,
         )
         if prog.static_ok and not due and traffic_ok(prog.table, intr, lim)[0]:
             return self._result(now, t0, flags | {"validated"}, **seen)
