@@ -1,0 +1,43 @@
+"""The ten worst encounters of the tiny model (seed 11, swerve arm), flown in the kinematic loop.
+
+The files in ``regression/`` are the campaign's own encounter files (``swerve campaign run
+--model tests/campaign/tiny_model.yaml --count 50 --seed 11``; ``swerve campaign report``
+ranks them), flown with the campaign's planner seed for their (seed, index). Those in
+:data:`PASSING` must keep every separation; the others still lose separation and are strict
+expected failures, so a change that fixes one fails this test until it is moved to PASSING.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from companion.campaign.runner import run_seed
+from companion.sim.kinematic import run_scenario
+from mission.scenario import load_scenario
+
+HERE = Path(__file__).with_name("regression")
+FILES = sorted(HERE.glob("*.yaml"))
+PASSING: frozenset[str] = frozenset()  # encounter ids that now keep separation
+
+
+def _seed_index(path: Path) -> tuple[int, int]:
+    m = re.search(r"-s(\d+)-(\d+)$", path.stem)
+    assert m, path
+    return int(m.group(1)), int(m.group(2))
+
+
+def test_the_regression_set_is_there():
+    assert len(FILES) == 10
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
+def test_regression_encounter(path, request):
+    if path.stem not in PASSING:
+        request.applymarker(pytest.mark.xfail(strict=True, reason="still loses separation"))
+    seed, index = _seed_index(path)
+    r = run_scenario(load_scenario(path), arm="swerve", seed=run_seed(seed, index))
+    assert r.losses_of_separation == 0, (path.stem, r.min_separation_m)
