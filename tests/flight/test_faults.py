@@ -10,10 +10,7 @@ outcome" column.
 
 from __future__ import annotations
 
-import json
 import os
-import signal
-import subprocess
 import sys
 from pathlib import Path
 
@@ -24,6 +21,7 @@ from companion.logs import read_planner_log, read_tlog
 from mission.frames import geodetic_to_ned
 from mission.scenario import load_builtin, load_scenario
 from mission.truth import read_truth_log
+from tests.flight.demo_run import run_demo
 from tests.flight.fly_harness import REPO, setpoint_vehicle_times
 
 pytestmark = pytest.mark.flight
@@ -42,29 +40,9 @@ def scenario_with_faults(tmp_path: Path, builtin: str, faults_yaml: str) -> Path
 
 def demo(scenario: Path, out: Path, speedup: float = SPEEDUP) -> dict:
     """Run ``swerve demo`` to the end (cleaned up by PID); its summary and process facts."""
-    sc = load_scenario(scenario)
-    wall_limit = 180.0 + 3.0 * sc.duration_s / speedup
-    cmd = [sys.executable, "-m", "companion", "demo", str(scenario), "--out", str(out)]
-    cmd += ["--speedup", f"{speedup:g}", "--quiet"]
-    proc = subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True
-    )
-    try:
-        output, _ = proc.communicate(timeout=wall_limit)
-    except subprocess.TimeoutExpired:
-        os.kill(proc.pid, signal.SIGINT)  # the demo stops its own children on SIGINT
-        try:
-            output, _ = proc.communicate(timeout=30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            output, _ = proc.communicate()
-    summary_path = out / "summary.json"
-    summary = json.loads(summary_path.read_text()) if summary_path.exists() else None
-    context = f"rc={proc.returncode}\n{output[-3000:]}"
-    for log in ("fly.log", "fly-restart.log", "sitl.log"):
-        if (out / log).exists():
-            context += f"\n--- {log}:\n" + (out / log).read_text(errors="replace")[-1500:]
-    return {"rc": proc.returncode, "summary": summary, "out": out, "context": context}
+    wall_limit = 180.0 + 3.0 * load_scenario(scenario).duration_s / speedup
+    r = run_demo(scenario, out, speedup=speedup, wall_limit_s=wall_limit)
+    return {"rc": r.rc, "summary": r.summary, "out": r.out, "context": r.context}
 
 
 def assert_safe_and_complete(result: dict) -> dict:

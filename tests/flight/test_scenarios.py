@@ -26,6 +26,7 @@ from pathlib import Path
 import pytest
 
 from mission.scenario import builtin_names, load_builtin
+from tests.flight.demo_run import run_demo
 
 pytestmark = pytest.mark.flight
 
@@ -37,36 +38,15 @@ SCENARIOS = builtin_names()
 
 def _fly(name: str, out: Path) -> dict:
     """Run one demo to the end; return its summary and process facts."""
-    scenario = load_builtin(name)
-    wall_limit = 120.0 + 3.0 * scenario.duration_s / SPEEDUP
-    cmd = [
-        sys.executable,
-        "-m",
-        "companion",
-        "demo",
+    wall_limit = 120.0 + 3.0 * load_builtin(name).duration_s / SPEEDUP
+    r = run_demo(
         name,
-        "--out",
-        str(out),
-        "--speedup",
-        f"{SPEEDUP:g}",
-        "--quiet",
-        *(["--lockstep"] if LOCKSTEP else []),
-    ]
-    proc = subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True
+        out,
+        speedup=SPEEDUP,
+        wall_limit_s=wall_limit,
+        extra_args=("--lockstep",) if LOCKSTEP else (),
     )
-    try:
-        output, _ = proc.communicate(timeout=wall_limit)
-    except subprocess.TimeoutExpired:
-        os.kill(proc.pid, signal.SIGINT)  # the demo stops its own children on SIGINT
-        try:
-            output, _ = proc.communicate(timeout=30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            output, _ = proc.communicate()
-    summary_path = out / "summary.json"
-    summary = json.loads(summary_path.read_text()) if summary_path.exists() else None
-    return {"returncode": proc.returncode, "output": output, "summary": summary, "out": out}
+    return {"returncode": r.rc, "output": r.output, "summary": r.summary, "out": r.out}
 
 
 @pytest.fixture(scope="module")
