@@ -1,8 +1,20 @@
 """``swerve sitl``: fly a scenario in the SITL harness and serve MAVLink on loopback.
 
-``swerve sitl [SCENARIO] [--aircraft NAME] [--aircraft-path DIR] [--mavlink URL]...
-[--speedup N] [--truth FILE] [--duration S] [--mode MODE] [--param NAME=VALUE]...
-[--signing-key FILE] [--allow-unsigned LIST] [--lockstep [--lockstep-timeout S]]``
+``swerve sitl [SCENARIO] [--autopilot ardupilot|px4] [--aircraft NAME] [--aircraft-path DIR]
+[--mavlink URL]... [--speedup N] [--truth FILE] [--duration S] [--mode MODE]
+[--param NAME=VALUE]... [--signing-key FILE] [--allow-unsigned LIST]
+[--lockstep [--lockstep-timeout S]]``
+
+``--autopilot`` picks the autopilot the vehicle is on MAVLink (:mod:`fdm.personality`), over
+the same JSBSim aircraft and control loops: ``ardupilot`` (default) an ArduPlane-like
+autopilot (:mod:`fdm.autopilot`), ``px4`` a PX4 fixed-wing (:mod:`fdm.px4`: MAV_AUTOPILOT_PX4
+heartbeat with PX4's main/sub custom modes, MISSION / HOLD / RTL / OFFBOARD, missions without
+a home item at seq 0, PX4 parameter names such as COM_OF_LOSS_T, COM_OBL_RC_ACT and
+NAV_LOITER_RAD, offboard fixed-wing setpoints and the offboard-loss failsafe). ``--mode`` and
+``--param`` take the chosen autopilot's names: ArduPlane's AUTO, LOITER, RTL, GUIDED, ... or
+PX4's MISSION, HOLD, RTL (``AUTO`` means MISSION and ``LOITER`` HOLD for px4, so a scenario
+that starts in AUTO starts a PX4 in MISSION; OFFBOARD cannot be a start mode: PX4 enters it
+only once a setpoint stream runs).
 
 SCENARIO is a built-in scenario name (``swerve sitl --list``) or a scenario file; default
 ``demo``. Endpoints default to ``tcpin:127.0.0.1:5760`` and ``udpout:127.0.0.1:14550`` (as
@@ -15,7 +27,8 @@ the same at any load and speedup; ``--speedup`` is then a cap. With no acknowled
 are open one line goes to
 stdout::
 
-    swerve sitl: ready scenario=demo mavlink=tcpin:127.0.0.1:5760,udpout:127.0.0.1:14550 ...
+    swerve sitl: ready scenario=demo mavlink=tcpin:127.0.0.1:5760,udpout:127.0.0.1:14550 \
+        speedup=1 sysid=1 autopilot=ardupilot
 
 (with the real port numbers when port 0 was asked for). ``--signing-key FILE`` (64 hex digits
 or a passphrase, :mod:`mission.signing`) signs every frame sent and drops unsigned commands, as
@@ -34,7 +47,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-HELP = "fly a scenario in the JSBSim SITL with an ArduPlane-like autopilot on MAVLink"
+HELP = "fly a scenario in the JSBSim SITL with an ArduPlane- or PX4-like autopilot on MAVLink"
 
 DEFAULT_ENDPOINTS = ("tcpin:127.0.0.1:5760", "udpout:127.0.0.1:14550")
 DEFAULT_SCENARIO = "demo"
@@ -43,6 +56,13 @@ DEFAULT_SCENARIO = "demo"
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "scenario", nargs="?", default=DEFAULT_SCENARIO, help="built-in name or scenario file"
+    )
+    parser.add_argument(
+        "--autopilot",
+        choices=("ardupilot", "px4"),
+        default="ardupilot",
+        help="the autopilot the SITL is on MAVLink: ardupilot (ArduPlane-like, default) or px4 "
+        "(PX4 fixed-wing: its heartbeat, modes, mission convention, parameters, offboard)",
     )
     parser.add_argument("--aircraft", default=None, help="JSBSim model (default: scenario's)")
     parser.add_argument("--aircraft-path", default=None, help="directory of extra JSBSim models")
@@ -58,13 +78,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--truth", default=None, metavar="FILE", help="write the truth log here")
     parser.add_argument("--duration", type=float, default=None, help="stop after S sim seconds")
-    parser.add_argument("--mode", default="AUTO", help="start mode (default AUTO)")
+    parser.add_argument(
+        "--mode",
+        default="AUTO",
+        help="start mode, the autopilot's name (default AUTO; for px4 AUTO is MISSION, "
+        "also HOLD, RTL)",
+    )
     parser.add_argument(
         "--param",
         action="append",
         default=[],
         metavar="NAME=VALUE",
-        help="set a parameter at start-up (repeatable)",
+        help="set a parameter at start-up, the autopilot's name (repeatable; px4 e.g. "
+        "COM_OF_LOSS_T=2, COM_OBL_RC_ACT=5)",
     )
     parser.add_argument(
         "--lockstep",
@@ -148,7 +174,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: C901 - linear start-up sequen
     import time
 
     from fdm.endpoint import EndpointSet, parse_endpoint_url
-    from fdm.telemetry import MODE_NUMBERS
+    from fdm.personality import personality
     from mission.scenario import ScenarioError, builtin_names
     from mission.signing import Signing, load_key, parse_allow_unsigned
 
@@ -171,9 +197,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: C901 - linear start-up sequen
             raise ValueError(f"--duration must be a positive number, got {args.duration}")
         if not (math.isfinite(args.lockstep_timeout) and args.lockstep_timeout > 0):
             raise ValueError(f"--lockstep-timeout must be > 0, got {args.lockstep_timeout}")
-        mode = MODE_NUMBERS.get(args.mode.upper())
-        if mode is None:
-            raise ValueError(f"--mode {args.mode!r}: use one of {', '.join(MODE_NUMBERS)}")
+        mode = personality(args.autopilot).start_mode(args.mode)
         key = load_key(args.signing_key) if args.signing_key else None
         allow_messages, open_urls = split_allow_unsigned(args.allow_unsigned)
         allow = parse_allow_unsigned(allow_messages)
@@ -222,6 +246,7 @@ def run(args: argparse.Namespace) -> int:  # noqa: C901 - linear start-up sequen
                 aircraft_path=args.aircraft_path,
                 start_mode=mode,
                 param_overrides=params,
+                autopilot=args.autopilot,
                 lockstep=args.lockstep,
                 lockstep_timeout_s=args.lockstep_timeout,
                 on_warning=lambda text: print(f"swerve sitl: {text}", file=sys.stderr, flush=True),
@@ -235,7 +260,8 @@ def run(args: argparse.Namespace) -> int:  # noqa: C901 - linear start-up sequen
         speed = "max" if args.speedup == 0 or math.isinf(args.speedup) else f"{args.speedup:g}"
         print(
             f"swerve sitl: ready scenario={scenario.name} mavlink={','.join(endpoints.urls)} "
-            f"speedup={speed} sysid={sitl.system_id}" + (" lockstep" if args.lockstep else ""),
+            f"speedup={speed} sysid={sitl.system_id} autopilot={args.autopilot}"
+            + (" lockstep" if args.lockstep else ""),
             flush=True,
         )
         try:

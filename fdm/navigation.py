@@ -31,7 +31,9 @@ gentler for the slow J3Cub), z = 0.75, bank limit 45 deg (ROLL_LIMIT_DEG), WP_RA
 than the J3Cub at 23 m/s can hold in wind within the bank limit).
 
 :data:`NavDemand` is what the mode logic (:mod:`fdm.autopilot`) asks for at each navigation
-step, one of a few frozen types: :class:`Leg` (track A -> B), :class:`Loiter` (a circle),
+step, one of a few frozen types: :class:`Leg` (track A -> B), :class:`Path` (the line through
+a point along a direction, with a curvature feed-forward: PX4's fixed-wing offboard
+position + velocity (+ acceleration) setpoint, :mod:`fdm.px4`), :class:`Loiter` (a circle),
 :class:`Course` (a course over ground), :class:`Bank` (a bank held, no guidance) and
 :class:`Manual` (sticks centred); each carries the altitude (above the origin, up, m) and
 airspeed the flight controllers hold. :meth:`Navigator.fly` turns one into a bank demand.
@@ -48,6 +50,7 @@ from dataclasses import dataclass, fields
 from fdm.aircraft import AircraftState
 
 __all__ = [
+    "Path",
     "Bank",
     "Course",
     "Leg",
@@ -110,6 +113,20 @@ class Leg:
 
 
 @dataclass(frozen=True)
+class Path:
+    """Track the straight line through ``point_ne`` along the unit direction ``direction_ne``
+    (north, east) — a path's tangent — adding the lateral acceleration ``curvature_1_m`` x V^2
+    (V ground speed; curvature + turning right, 1/m) as a feed-forward, as a path follower
+    does when the path bends."""
+
+    altitude_m: float
+    airspeed_m_s: float
+    point_ne: tuple[float, float]
+    direction_ne: tuple[float, float]
+    curvature_1_m: float = 0.0
+
+
+@dataclass(frozen=True)
 class Loiter:
     """Circle ``center_ne`` at ``radius_m``, clockwise or not."""
 
@@ -147,7 +164,8 @@ class Manual:
     airspeed_m_s: float
 
 
-NavDemand = Leg | Loiter | Course | Bank | Manual
+NavDemand = Leg | Path | Loiter | Course | Bank | Manual
+_PATH_HALF_LENGTH_M = 1.0e5  # a Path is flown as a leg this far either side of its point
 
 
 def _wrap(angle: float) -> float:
@@ -251,6 +269,8 @@ class Navigator:
         match demand:
             case Leg():
                 return self.waypoint(state, demand.prev_ne, demand.next_ne)
+            case Path():
+                return self.path(state, demand.point_ne, demand.direction_ne, demand.curvature_1_m)
             case Loiter():
                 return self.loiter(state, demand.center_ne, demand.radius_m, demand.clockwise)
             case Course():
@@ -316,6 +336,29 @@ class Navigator:
         self.on_loiter_circle = False
         # Nu > 0: the L1 point lies right of the velocity vector, turn right (+ accel).
         return self._bank(k_l1 * speed * speed / l1 * math.sin(nu))
+
+    def path(
+        self,
+        state: AircraftState,
+        point_ne: tuple[float, float],
+        direction_ne: tuple[float, float],
+        curvature_1_m: float = 0.0,
+    ) -> float:
+        """Track the line through ``point_ne`` along ``direction_ne`` (the L1 waypoint law on a
+        leg long enough never to end) plus the curvature feed-forward kappa.V^2; bank demand in
+        radians. A zero direction falls back to the aircraft's heading."""
+        dn, de = direction_ne
+        norm = math.hypot(dn, de)
+        if norm < 1e-9 or not math.isfinite(norm):
+            dn, de, norm = math.cos(state.yaw_rad), math.sin(state.yaw_rad), 1.0
+        dn, de = dn / norm, de / norm
+        h = _PATH_HALF_LENGTH_M
+        prev_ne = (point_ne[0] - h * dn, point_ne[1] - h * de)
+        next_ne = (point_ne[0] + h * dn, point_ne[1] + h * de)
+        self.waypoint(state, prev_ne, next_ne)
+        kappa = curvature_1_m if math.isfinite(curvature_1_m) else 0.0
+        speed = math.hypot(state.vn_m_s, state.ve_m_s)
+        return self._bank(self.lateral_accel_m_s2 + kappa * speed * speed)
 
     def loiter(
         self,

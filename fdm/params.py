@@ -10,13 +10,22 @@ follow ArduPlane 4.5+ (``AIRSPEED_CRUISE`` in m/s, ``ROLL_LIMIT_DEG`` in degrees
 ``RTL_ALTITUDE`` in metres above home).
 
 Refusals follow the protocol's convention: a PARAM_SET with an unknown name is ignored (no
-reply), one with a NaN/inf or out-of-range value is refused by answering with the unchanged
-current value, so a client sees that the write did not take. Refusals are counted.
+reply), one with a NaN/inf or out-of-range value (or, for a parameter with a list of allowed
+values, one not in it) is refused by answering with the unchanged current value, so a client
+sees that the write did not take. Refusals are counted.
+
+Personalities (:mod:`fdm.px4`): a store can carry *aliases* (the name the shared flight code
+asks for -> the autopilot's own name, e.g. ``WP_LOITER_RAD`` -> PX4's ``NAV_LOITER_RAD``), so
+the same control code reads PX4-named parameters; only the autopilot's names are on the wire.
+``bytewise=True`` encodes integer parameters as PX4 does on the wire
+(MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE: the int32's four bytes in ``param_value``)
+instead of ArduPilot's float cast.
 """
 
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -32,7 +41,9 @@ INT32 = mavlink.MAV_PARAM_TYPE_INT32
 
 @dataclass(frozen=True)
 class ParamSpec:
-    """One parameter: name (<= 16 chars), default, MAV_PARAM_TYPE, allowed range, meaning."""
+    """One parameter: name (<= 16 chars), default, MAV_PARAM_TYPE, allowed range, meaning;
+    ``allowed``: the only values accepted (an enumeration of which only some are emulated),
+    None for any value in the range."""
 
     name: str
     default: float
@@ -40,12 +51,15 @@ class ParamSpec:
     minimum: float
     maximum: float
     description: str
+    allowed: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         if not 0 < len(self.name) <= 16:
             raise ValueError(f"ParamSpec.name must be 1-16 characters, got {self.name!r}")
         if not self.minimum <= self.default <= self.maximum:
             raise ValueError(f"ParamSpec {self.name}: default outside [minimum, maximum]")
+        if self.allowed is not None and self.default not in self.allowed:
+            raise ValueError(f"ParamSpec {self.name}: default not among the allowed values")
 
 
 DEFAULT_PARAMS: tuple[ParamSpec, ...] = (
@@ -81,8 +95,16 @@ class ParamStore:
         specs: tuple[ParamSpec, ...] = DEFAULT_PARAMS,
         overrides: dict[str, float] | None = None,
         on_change: Callable[[str, float], None] | None = None,
+        *,
+        aliases: dict[str, str] | None = None,
+        bytewise: bool = False,
     ) -> None:
+        self._aliases = dict(aliases or {})
+        self.bytewise = bool(bytewise)
         self._specs = {spec.name: spec for spec in specs}
+        for alias, name in self._aliases.items():
+            if name not in self._specs:
+                raise ValueError(f"parameter alias {alias} -> {name}: no such parameter")
         self._order = [spec.name for spec in specs]
         self._values = {spec.name: float(spec.default) for spec in specs}
         self._on_change = on_change
@@ -92,19 +114,25 @@ class ParamStore:
                 raise ValueError(f"parameter override {name}={value!r} is unknown or out of range")
 
     def __contains__(self, name: str) -> bool:
-        return name in self._values
+        return self._aliases.get(name, name) in self._values
 
     def names(self) -> list[str]:
         return list(self._order)
 
+    def canonical(self, name: str) -> str:
+        """The stored (wire) name for ``name`` or one of its aliases."""
+        return self._aliases.get(name, name)
+
     def get(self, name: str) -> float:
-        return self._values[name]
+        return self._values[self._aliases.get(name, name)]
 
     def spec(self, name: str) -> ParamSpec:
-        return self._specs[name]
+        return self._specs[self._aliases.get(name, name)]
 
     def set(self, name: str, value: float) -> bool:
-        """Set one value; False (nothing changed) for an unknown name, NaN or out of range."""
+        """Set one value (by its name or an alias); False (nothing changed) for an unknown
+        name, NaN, out of range or not an allowed value."""
+        name = self._aliases.get(name, name)
         spec = self._specs.get(name)
         try:
             value = float(value)
@@ -116,6 +144,8 @@ class ParamStore:
             value = float(round(value))
         if not spec.minimum <= value <= spec.maximum:
             return False
+        if spec.allowed is not None and value not in spec.allowed:
+            return False
         self._values[name] = value
         if self._on_change is not None:
             self._on_change(name, value)
@@ -123,11 +153,24 @@ class ParamStore:
 
     # -- protocol -------------------------------------------------------------------------
 
+    def _wire_value(self, spec: ParamSpec, value: float) -> float:
+        if self.bytewise and spec.param_type != REAL32:
+            return struct.unpack("<f", struct.pack("<i", int(value)))[0]
+        return value
+
+    def _from_wire(self, spec: ParamSpec, value: float) -> float:
+        if self.bytewise and spec.param_type != REAL32:
+            try:
+                return float(struct.unpack("<i", struct.pack("<f", value))[0])
+            except (OverflowError, struct.error):
+                return math.nan
+        return value
+
     def value_message(self, name: str) -> mavlink.MAVLink_param_value_message:
         spec = self._specs[name]
         return mavlink.MAVLink_param_value_message(
             name.encode("ascii"),
-            self._values[name],
+            self._wire_value(spec, self._values[name]),
             spec.param_type,
             len(self._order),
             self._order.index(name),
@@ -155,7 +198,7 @@ class ParamStore:
             if name not in self._values:
                 self.refused += 1
                 return []
-            if not self.set(name, msg.param_value):
+            if not self.set(name, self._from_wire(self._specs[name], msg.param_value)):
                 self.refused += 1
             return [self.value_message(name)]
         return []

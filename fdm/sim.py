@@ -59,6 +59,11 @@ the client on the other end of a socket, whose own timers run in wall time; at a
 100 a sim-time 0.25 s retry would fire every 2.5 ms and abandon uploads a real GCS is still
 sending.
 
+Personality (``autopilot="ardupilot"|"px4"``, :mod:`fdm.personality`): the same aircraft and
+loops under ArduPlane's or PX4's MAVLink face — parameters, mode logic, command answers,
+mission convention (PX4: no home item at seq 0; home only in HOME_POSITION), AUTOPILOT_VERSION.
+``start_mode`` is an internal mode number (``Personality.start_mode`` maps ``--mode`` names).
+
 Bad input never stops the loop: the endpoint drops and counts undecodable bytes; every decoded
 message is handled inside a guard that counts and drops a message whose handling raised.
 """
@@ -72,7 +77,7 @@ from dataclasses import replace
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from fdm.autopilot import AUTO, MANUAL, Autopilot
+from fdm.autopilot import AUTO, MANUAL
 from fdm.commands import CommandHandler
 from fdm.navigation import Manual, NavDemand
 from fdm.params import ParamStore
@@ -133,14 +138,17 @@ class Sitl:
         lockstep_timeout_s: float = 60.0,
         lockstep_resend_s: float = 0.5,
         on_warning: Callable[[str], None] | None = None,
+        autopilot: str = "ardupilot",
     ) -> None:
         from fdm.aircraft import JSBSimAircraft
         from fdm.control import ControlParams, FlightController, FlightTarget
         from fdm.navigation import Navigator, NavParams
+        from fdm.personality import personality
         from mission.transfer import MissionServer
 
         self._FlightTarget = FlightTarget
         self._built = False  # parameter changes act once the controllers and links exist
+        self.personality = persona = personality(autopilot)
         self.scenario = scenario
         self.endpoints = endpoints
         self.truth = truth
@@ -155,7 +163,13 @@ class Sitl:
             "AIRSPEED_MAX": max(32.0, math.ceil(1.4 * cruise)),
         }
         overrides.update(param_overrides or {})
-        self.params = ParamStore(overrides=overrides, on_change=self._param_changed)
+        self.params = ParamStore(
+            persona.param_specs,
+            overrides=overrides,
+            on_change=self._param_changed,
+            aliases=persona.param_aliases,
+            bytewise=persona.param_bytewise,
+        )
         self.aircraft = JSBSimAircraft(
             model or scenario.aircraft.model,
             origin=origin,
@@ -175,7 +189,12 @@ class Sitl:
         self._apply_flight_params()
         self.controller.reset(self.state, self.aircraft.trim_controls)
         mission = mission_from_scenario(scenario)
-        self.autopilot = Autopilot(
+        if not persona.home_at_seq0:  # PX4: seq 0 is the first item, home is not listed
+            mission = Mission(
+                tuple(replace(item, seq=i) for i, item in enumerate(mission.items[1:])),
+                mission.mission_type,
+            )
+        self.autopilot = persona.autopilot_class(
             origin,
             self.params,
             home_ne=(first.north_m, first.east_m),
@@ -188,13 +207,17 @@ class Sitl:
             component_id=mavlink.MAV_COMP_ID_AUTOPILOT1,
             on_change=self._mission_changed,
             on_current=self._mission_set_current,
+            home_at_seq0=persona.home_at_seq0,
         )
         self.mission_server.load(mission)
-        self.mission_server.set_home(mission.items[0])
+        if persona.home_at_seq0:
+            self.mission_server.set_home(mission.items[0])
         self.scheduler = StreamScheduler(telemetry_rates_hz)  # links that set no rates
         self._link_streams: dict = {}  # Link -> its own StreamScheduler
-        self.telemetry = TelemetryEncoder(wind)
-        self.commands = CommandHandler(
+        self.telemetry = TelemetryEncoder(
+            wind, capabilities=persona.capabilities, flight_sw_version=persona.flight_sw_version
+        )
+        self.commands = persona.command_class(
             self.autopilot,
             self.params,
             self.scheduler,
@@ -271,7 +294,7 @@ class Sitl:
             self._apply_flight_params()
         except ValueError:  # a combination the control laws reject: keep flying as before
             self.handler_errors += 1
-        if name == "SYSID_THISMAV":
+        if name == self.params.canonical("SYSID_THISMAV"):
             if self.encoder is not None:
                 self.encoder.system_id = int(value)
             self.mission_server.system_id = int(value)
@@ -287,8 +310,9 @@ class Sitl:
 
     def _home_changed(self) -> None:
         home = self.autopilot.home
-        self.mission_server.set_home(home_item(home.lat_deg, home.lon_deg, home.alt_amsl_m))
-        self.autopilot.mission.load(self.mission_server.mission().items)  # new home item
+        if self.mission_server.home_at_seq0:  # ArduPilot keeps home as mission item 0
+            self.mission_server.set_home(home_item(home.lat_deg, home.lon_deg, home.alt_amsl_m))
+            self.autopilot.mission.load(self.mission_server.mission().items)  # new home item
         self._broadcast(
             self.telemetry.build("HOME_POSITION", self.state.t_s, self.state, self.autopilot)
         )

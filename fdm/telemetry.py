@@ -207,8 +207,16 @@ class StreamScheduler:
 class TelemetryEncoder:
     """Builds each telemetry message from the state and autopilot status at sim time."""
 
-    def __init__(self, wind_ned_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
+    def __init__(
+        self,
+        wind_ned_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        *,
+        capabilities: int = CAPABILITIES,
+        flight_sw_version: int = FLIGHT_SW_VERSION,
+    ) -> None:
         self.wind_ned_m_s = wind_ned_m_s
+        self.capabilities = int(capabilities)  # AUTOPILOT_VERSION (the personality's)
+        self.flight_sw_version = int(flight_sw_version)
         self.boot_s = 0.0  # sim time of the last boot (an autopilot reboot moves it)
         self._builders = {
             "HEARTBEAT": self.heartbeat,
@@ -239,16 +247,17 @@ class TelemetryEncoder:
     # -- encoders ---------------------------------------------------------------------------
 
     def heartbeat(self, t_s, state, ap):
-        status = _F.MAV_STATE_ACTIVE if ap.armed else _F.MAV_STATE_STANDBY
-        if getattr(ap, "failsafe", False):
-            status = _F.MAV_STATE_CRITICAL
+        fields = getattr(ap, "heartbeat_fields", None)
+        if fields is not None:  # the autopilot knows its own encoding (fdm.px4)
+            autopilot, base_mode, custom_mode, status = fields()
+        else:
+            status = _F.MAV_STATE_ACTIVE if ap.armed else _F.MAV_STATE_STANDBY
+            if getattr(ap, "failsafe", False):
+                status = _F.MAV_STATE_CRITICAL
+            autopilot = _F.MAV_AUTOPILOT_ARDUPILOTMEGA
+            base_mode, custom_mode = base_mode_flags(ap.mode, ap.armed), ap.mode
         return _F.MAVLink_heartbeat_message(
-            _F.MAV_TYPE_FIXED_WING,
-            _F.MAV_AUTOPILOT_ARDUPILOTMEGA,
-            base_mode_flags(ap.mode, ap.armed),
-            ap.mode,
-            status,
-            3,
+            _F.MAV_TYPE_FIXED_WING, autopilot, base_mode, custom_mode, status, 3
         )
 
     def sys_status(self, t_s, state, ap):
@@ -279,10 +288,14 @@ class TelemetryEncoder:
         )
 
     def mission_current(self, t_s, state, ap):
-        total = max(int(ap.mission_total) - 1, 0)  # ArduPilot reports items excluding home
-        return _F.MAVLink_mission_current_message(
-            int(ap.mission_seq), total, int(ap.mission_state), 1 if ap.mode == 10 else 0
-        )
+        fields = getattr(ap, "mission_current_fields", None)
+        if fields is not None:  # the autopilot's own convention (fdm.px4: no home item)
+            seq, total, mission_state, mission_mode = fields()
+        else:
+            total = max(int(ap.mission_total) - 1, 0)  # ArduPilot: items excluding home
+            seq, mission_state = int(ap.mission_seq), int(ap.mission_state)
+            mission_mode = 1 if ap.mode == 10 else 0
+        return _F.MAVLink_mission_current_message(seq, total, mission_state, mission_mode)
 
     def nav_controller_output(self, t_s, state, ap):
         if ap.mode == MODE_NUMBERS["MANUAL"]:
@@ -403,8 +416,8 @@ class TelemetryEncoder:
 
     def autopilot_version(self, t_s, state, ap):
         return _F.MAVLink_autopilot_version_message(
-            CAPABILITIES,
-            FLIGHT_SW_VERSION,
+            self.capabilities,
+            self.flight_sw_version,
             0,
             0,
             0,

@@ -45,6 +45,10 @@ Behaviour (ArduPilot's GCS_MAVLink MissionItemProtocol is the model; differences
 - MISSION_SET_CURRENT(seq) with seq < len -> current = seq; answered with MISSION_CURRENT either
   way (unchanged on a bad seq). A newly accepted mission starts at seq 1 (the first item after
   home), or 0 if it has a single item.
+- PX4's convention (``home_at_seq0=False``, :mod:`fdm.px4`): there is no home item — seq 0 is
+  the first mission item, a newly accepted mission starts at seq 0, MISSION_CURRENT's total
+  counts every item, and home is only ever reported by HOME_POSITION (:meth:`set_home` is
+  refused).
 """
 
 from __future__ import annotations
@@ -173,7 +177,9 @@ class MissionServer:
         supported_frames: dict[int, frozenset[int]] | None = None,
         on_change: Callable[[int, Mission], None] | None = None,
         on_current: Callable[[int], None] | None = None,
+        home_at_seq0: bool = True,
     ) -> None:
+        self.home_at_seq0 = bool(home_at_seq0)
         self.system_id = int(system_id)
         self.component_id = int(component_id)
         self.capacity = {**DEFAULT_CAPACITY, **(capacity or {})}
@@ -202,10 +208,13 @@ class MissionServer:
             raise ValueError(f"MissionServer.load: unknown mission_type {mission.mission_type}")
         self._missions[mission.mission_type] = mission
         if mission.mission_type == MISSION:
-            self.current_seq = min(1, max(len(mission) - 1, 0))
+            first = 1 if self.home_at_seq0 else 0
+            self.current_seq = min(first, max(len(mission) - 1, 0))
 
     def set_home(self, home: MissionItem) -> None:
         """Make ``home`` (seq 0, mission type) item 0 of the mission, now and after clears."""
+        if not self.home_at_seq0:
+            raise ValueError("MissionServer.set_home: this mission convention has no home item")
         if home.seq != 0 or home.mission_type != MISSION:
             raise ValueError("MissionServer.set_home: home must be seq 0 of the mission type")
         self._home = home
@@ -224,7 +233,10 @@ class MissionServer:
     def mission_current_message(self) -> Message:
         """MISSION_CURRENT (``total`` excludes home, MAVLink: UINT16_MAX with no mission)."""
         n = len(self._missions[MISSION])
-        total = n - 1 if n > 0 else 0xFFFF
+        if not self.home_at_seq0:
+            total = n
+        else:
+            total = n - 1 if n > 0 else 0xFFFF
         return mavlink.MAVLink_mission_current_message(self.current_seq, total)
 
     # -- protocol -------------------------------------------------------------------------
