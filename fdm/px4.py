@@ -460,6 +460,12 @@ class Px4Autopilot(Autopilot):
 
     # -- requests ----------------------------------------------------------------------------
 
+    def observe_time(self, now_s: float) -> None:
+        """A request is handled at vehicle time ``now_s`` (between control steps): mode rules
+        and the events they raise use it."""
+        if now_s > self._t_s:
+            self._t_s = now_s
+
     def heartbeat_from(self, system_id: int, now_s: float) -> None:
         """No data-link-loss failsafe is modelled (NAV_DLL_ACT)."""
 
@@ -650,6 +656,7 @@ class Px4CommandHandler(CommandHandler):
         self.counters["setpoints"] = 0
 
     def handle(self, msg, now_s: float, streams=None):
+        self.ap.observe_time(now_s)
         kind = msg.get_type()
         if kind in ("SET_POSITION_TARGET_GLOBAL_INT", "SET_POSITION_TARGET_LOCAL_NED"):
             if self._for_us(msg):
