@@ -78,15 +78,23 @@ Offboard setpoints (contract with the companion, ``swerve fly --autopilot px4``)
   (``mission.conventions.altitude_amsl_m``'s rule); the non-INT global frames likewise.
   SET_POSITION_TARGET_LOCAL_NED in MAV_FRAME_LOCAL_NED about the local frame origin (the
   origin LOCAL_POSITION_NED reports). type_mask = POSITION_TARGET_TYPEMASK (1/2/4 x/y/z ignore,
-  8/16/32 vx/vy/vz, 64/128/256 ax/ay/az, 512 force, 1024 yaw, 2048 yaw rate); yaw, yaw rate,
-  vz, az and force setpoints are not used by a fixed-wing here.
-- position only -> loiter about the point at NAV_LOITER_RAD, clockwise; position + horizontal
-  velocity -> track the straight line through the point along the velocity's horizontal
-  direction (the path tangent); + horizontal acceleration -> the path curvature
-  kappa = a_perp / |v|^2 (a_perp the acceleration's component perpendicular to the velocity,
-  + to the right) as a lateral-acceleration (roll) feed-forward kappa.V^2; velocity only -> fly
-  that course over ground. Altitude: the setpoint's z; without one the altitude held when
-  the setpoint arrived. Airspeed: the cruise airspeed (FW_AIRSPD_TRIM, or DO_CHANGE_SPEED's).
+  8/16/32 vx/vy/vz, 64/128/256 ax/ay/az, 512 force, 1024 yaw, 2048 yaw rate). As in PX4, a
+  vector counts only when all three of its components are given: position needs x, y and z
+  (bits 1, 2, 4 clear), velocity vx, vy and vz (8, 16, 32 clear), acceleration ax, ay and az
+  (64, 128, 256 clear, 512 clear) — so send vz and az (0 is fine), or the velocity /
+  acceleration is ignored. vz, az, yaw and yaw rate are then not used by a fixed-wing.
+- position only -> loiter about the point at NAV_LOITER_RAD, clockwise (PX4 flies to the
+  point and loiters once there; here the loiter law's capture flies straight to the circle);
+  position + velocity -> track the straight line through the point along the velocity's
+  horizontal direction (the path tangent: PX4's ``control_auto_path`` /
+  ``navigatePathTangent`` in ``fw_pos_control``); + acceleration -> the path curvature
+  kappa = a_perp / |v|^2 (a_perp the horizontal acceleration's component perpendicular to the
+  horizontal velocity, + to the right; PX4 carries it as a signed loiter radius |v|^2/|a_perp|
+  and gives NPFG 1/radius) as a lateral-acceleration (roll) feed-forward kappa.V^2 (V ground
+  speed; NPFG's own feed-forward differs in detail, the L1 law tracks the line here); velocity
+  only -> fly that course over ground at the altitude held when velocity-only setpoints began.
+  Altitude: the setpoint's. Airspeed: the cruise airspeed (FW_AIRSPD_TRIM or DO_CHANGE_SPEED's;
+  PX4 offboard sets no cruising speed either).
 - Any valid setpoint counts as proof of life in any mode (the stream is expected to run
   before the switch); a setpoint with nothing usable (every position and velocity ignored),
   a bad frame or a non-finite value is dropped and counted (``bad_setpoints``).
@@ -234,8 +242,8 @@ CAPABILITIES = (
 FLIGHT_SW_VERSION = (1 << 24) | (15 << 16) | (4 << 8) | _C.FIRMWARE_VERSION_TYPE_OFFICIAL
 
 _IGNORE_X, _IGNORE_Y, _IGNORE_Z = 1, 2, 4
-_IGNORE_VX, _IGNORE_VY = 8, 16
-_IGNORE_AX, _IGNORE_AY = 64, 128
+_IGNORE_VX, _IGNORE_VY, _IGNORE_VZ = 8, 16, 32
+_IGNORE_AX, _IGNORE_AY, _IGNORE_AZ = 64, 128, 256
 _FORCE = 512
 _MIN_SPEED_M_S = 0.1  # a horizontal velocity below this gives no direction
 
@@ -261,27 +269,29 @@ class OffboardSetpoint:
 
 def setpoint_from_message(msg, origin, home_above_origin_m: float) -> OffboardSetpoint:
     """SET_POSITION_TARGET_GLOBAL_INT / SET_POSITION_TARGET_LOCAL_NED -> an
-    :class:`OffboardSetpoint` (fields the type_mask ignores are None). Raises ValueError for a
-    frame this SITL does not take or a used field that is not finite / out of range."""
+    :class:`OffboardSetpoint`. As PX4 (a vector is used only when all three of its components
+    are: ``Vector3f(...).isAllFinite()`` in the fixed-wing position controller's offboard
+    conversion): the position only with x, y and z given, the velocity only with vx, vy and
+    vz, the acceleration only with ax, ay and az (and not the force flag); vz and az are then
+    not used further by a fixed-wing. Raises ValueError for a frame this SITL does not take or
+    a used field that is not finite / out of range."""
     mask = int(msg.type_mask)
     kind = msg.get_type()
-    use_xy = not mask & (_IGNORE_X | _IGNORE_Y)
-    use_z = not mask & _IGNORE_Z
+    use_position = not mask & (_IGNORE_X | _IGNORE_Y | _IGNORE_Z)
     position = altitude = None
     if kind == "SET_POSITION_TARGET_GLOBAL_INT":
         frame = int(msg.coordinate_frame)
         if frame not in GLOBAL_FRAMES:
             raise ValueError(f"coordinate_frame {frame} is not a global frame")
-        if use_xy:
+        if use_position:
             if not (abs(msg.lat_int) <= 900_000_000 and abs(msg.lon_int) <= 1_800_000_000):
                 raise ValueError("lat_int/lon_int out of range")
+            if not _finite(msg.alt):
+                raise ValueError("alt is not finite")
             n, e, _ = geodetic_to_ned(
                 msg.lat_int * 1e-7, msg.lon_int * 1e-7, origin.alt_amsl_m, origin
             )
             position = (float(n), float(e))
-        if use_z:
-            if not _finite(msg.alt):
-                raise ValueError("alt is not finite")
             altitude = altitude_above_origin_m(
                 frame,
                 msg.alt,
@@ -291,24 +301,20 @@ def setpoint_from_message(msg, origin, home_above_origin_m: float) -> OffboardSe
     elif kind == "SET_POSITION_TARGET_LOCAL_NED":
         if int(msg.coordinate_frame) != _C.MAV_FRAME_LOCAL_NED:
             raise ValueError(f"coordinate_frame {msg.coordinate_frame} is not MAV_FRAME_LOCAL_NED")
-        if use_xy:
-            if not _finite(msg.x, msg.y):
-                raise ValueError("x/y not finite")
-            position = (float(msg.x), float(msg.y))
-        if use_z:
-            if not _finite(msg.z):
-                raise ValueError("z not finite")
-            altitude = -float(msg.z)
+        if use_position:
+            if not _finite(msg.x, msg.y, msg.z):
+                raise ValueError("x/y/z not finite")
+            position, altitude = (float(msg.x), float(msg.y)), -float(msg.z)
     else:
         raise ValueError(f"{kind} is not an offboard position setpoint")
     velocity = accel = None
-    if not mask & (_IGNORE_VX | _IGNORE_VY):
-        if not _finite(msg.vx, msg.vy):
-            raise ValueError("vx/vy not finite")
+    if not mask & (_IGNORE_VX | _IGNORE_VY | _IGNORE_VZ):
+        if not _finite(msg.vx, msg.vy, msg.vz):
+            raise ValueError("vx/vy/vz not finite")
         velocity = (float(msg.vx), float(msg.vy))
-    if not mask & (_IGNORE_AX | _IGNORE_AY) and not mask & _FORCE:
-        if not _finite(msg.afx, msg.afy):
-            raise ValueError("afx/afy not finite")
+    if not mask & (_IGNORE_AX | _IGNORE_AY | _IGNORE_AZ | _FORCE):
+        if not _finite(msg.afx, msg.afy, msg.afz):
+            raise ValueError("afx/afy/afz not finite")
         accel = (float(msg.afx), float(msg.afy))
     return OffboardSetpoint(position, altitude, velocity, accel)
 

@@ -320,6 +320,13 @@ def test_setpoint_frames_and_type_mask():
     assert pva.velocity_ne == (10.0, 5.0) and pva.accel_ne == (1.0, -2.0)
     force = setpoint_from_message(_setpoint_msg(mask=0x0C00 | 512, v=(10.0, 5.0)), ORIGIN, 0.0)
     assert force.accel_ne is None  # a force setpoint is not an acceleration
+    # PX4 uses a vector only when all three components are given: vz / az ignored -> unused
+    no_vz = setpoint_from_message(_setpoint_msg(mask=0x0C00 | 32, v=(10.0, 5.0)), ORIGIN, 0.0)
+    assert no_vz.velocity_ne is None and no_vz.accel_ne == (0.0, 0.0)
+    no_az = setpoint_from_message(_setpoint_msg(mask=0x0C00 | 256, v=(10.0, 5.0)), ORIGIN, 0.0)
+    assert no_az.velocity_ne == (10.0, 5.0) and no_az.accel_ne is None
+    no_z = setpoint_from_message(_setpoint_msg(mask=0x0C00 | 4, v=(10.0, 5.0)), ORIGIN, 0.0)
+    assert no_z.position_ne is None and no_z.altitude_m is None
     local = M.MAVLink_set_position_target_local_ned_message(
         0, 1, 1, M.MAV_FRAME_LOCAL_NED, 0x0FF8, 300.0, -200.0, -90.0, 0, 0, 0, 0, 0, 0, 0, 0
     )
