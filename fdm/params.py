@@ -111,13 +111,22 @@ class ParamStore:
         self.refused = 0
         for name, value in (overrides or {}).items():
             if not self.set(name, value):
-                raise ValueError(f"parameter override {name}={value!r} is unknown or out of range")
+                raise ValueError(f"parameter override {name}={value!r}: {self._refusal(name)}")
 
     def __contains__(self, name: str) -> bool:
         return self._aliases.get(name, name) in self._values
 
     def names(self) -> list[str]:
         return list(self._order)
+
+    def _refusal(self, name: str) -> str:
+        spec = self._specs.get(self._aliases.get(name, name))
+        if spec is None:
+            return "unknown parameter"
+        if spec.allowed is not None:
+            allowed = ", ".join(f"{v:g}" for v in spec.allowed)
+            return f"must be one of {allowed} (the values emulated)"
+        return f"must be a number in [{spec.minimum:g}, {spec.maximum:g}]"
 
     def canonical(self, name: str) -> str:
         """The stored (wire) name for ``name`` or one of its aliases."""

@@ -410,3 +410,31 @@ def test_mission_convention_has_no_home_item():
     assert not ap.set_current(2)
     events = ap.drain_events()
     assert [e.seq for e in events if e.kind == "mission_current"] == [1]
+
+
+# ------------------------------------------------------------------ the SITL around it
+
+
+def test_px4_sitl_reboot_fault_comes_back_in_mission_with_a_fresh_offboard_stream():
+    from dataclasses import replace
+
+    from fdm.sim import Sitl
+    from mission.scenario import load_builtin
+    from mission.scenario_types import AutopilotReboot, FaultsSpec
+
+    base = load_builtin("empty-leg")
+    scenario = replace(base, faults=FaultsSpec(seed=1, autopilot_reboot=AutopilotReboot(4.0)))
+    sitl = Sitl(scenario, autopilot="px4")
+    ap = sitl.autopilot
+    handler = sitl.commands
+    for _ in range(25):  # a setpoint stream 0.0 .. 2.4 s, then OFFBOARD
+        _send(handler, _setpoint_msg(), sitl.state.t_s)
+        sitl.run_for(0.1)
+    assert _set_mode(handler, sitl.state.t_s, 6) == M.MAV_RESULT_ACCEPTED
+    sitl.run_for(0.5)
+    assert ap.mode_name == "OFFBOARD"
+    sitl.run_for(6.0)  # the reboot at 4 s and its silence
+    assert ap.mode_name == "MISSION" and ap.armed and ap.mission_total == len(base.mission) - 1
+    assert ap.heartbeat_fields()[2] == px4_custom_mode(PX4_MODES["MISSION"])
+    assert ap.offboard.last_s is None  # the stream is forgotten: PX4 needs it again
+    assert _set_mode(handler, sitl.state.t_s, 6) == M.MAV_RESULT_TEMPORARILY_REJECTED
