@@ -4,9 +4,10 @@ asyncio API), real sockets and the real JSBSim aircraft.
 MAVSDK must see a PX4 fixed-wing; its Mission plugin (not mission_raw: PX4 has no home item)
 downloads the scenario's mission, uploads a new one and gets the same items back, and flies
 it with progress reported; Action arms (MAVSDK switches a PX4 in MISSION to HOLD first) and
-returns to launch; Offboard starts once a global position setpoint streams and steers the
-aircraft to it; telemetry names every mode it passes (MISSION, HOLD, OFFBOARD,
-RETURN_TO_LAUNCH). What the vehicle did is checked on the truth log.
+returns to launch; Param reads and writes PX4's parameters (bytewise ints); Offboard starts
+once a global position setpoint streams and steers the aircraft to it; telemetry names every
+mode it passes (MISSION, HOLD, OFFBOARD, RETURN_TO_LAUNCH). What the vehicle did is checked on
+the truth log.
 
 MAVSDK streams offboard setpoints at 20 Hz of wall time, 0.6 s of vehicle time at the
 speedup used here, so COM_OF_LOSS_T is raised to 3 s; PX4 wants the stream for >= 1 s of
@@ -29,6 +30,7 @@ from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
 from mavsdk.asyncio.plugins.info import InfoAsync  # noqa: E402
 from mavsdk.asyncio.plugins.mission import MissionAsync  # noqa: E402
 from mavsdk.asyncio.plugins.offboard import OffboardAsync  # noqa: E402
+from mavsdk.asyncio.plugins.param import ParamAsync  # noqa: E402
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync  # noqa: E402
 from mavsdk.plugins.mission import MissionItem, MissionPlan  # noqa: E402
 from mavsdk.plugins.offboard import PositionGlobalYaw  # noqa: E402
@@ -101,6 +103,11 @@ async def _session(port: int) -> dict:
         telemetry, action = TelemetryAsync(system), ActionAsync(system)
         mission, info, offboard = MissionAsync(system), InfoAsync(system), OffboardAsync(system)
         out["version"] = await info.get_version()
+        param = ParamAsync(system)  # PX4's names and bytewise int encoding
+        out["COM_OF_LOSS_T"] = await param.get_param_float("COM_OF_LOSS_T")
+        out["COM_OBL_RC_ACT"] = await param.get_param_int("COM_OBL_RC_ACT")
+        await param.set_param_int("NAV_RCL_ACT", 1)
+        out["NAV_RCL_ACT"] = await param.get_param_int("NAV_RCL_ACT")
 
         async def watch_modes():
             async for mode in telemetry.subscribe_flight_mode():
@@ -164,6 +171,8 @@ def test_mavsdk_mission_action_offboard_against_px4(tmp_path):
     assert out["vehicle"] == Vehicle.FIXED_WING
     assert (out["version"].flight_sw_major, out["version"].flight_sw_minor) == (1, 15)
     assert out["mode_start"] == FlightMode.MISSION
+    assert out["COM_OF_LOSS_T"] == pytest.approx(3.0)  # --param COM_OF_LOSS_T=3
+    assert out["COM_OBL_RC_ACT"] == 0 and out["NAV_RCL_ACT"] == 1
 
     # PX4's convention: the scenario's waypoints from seq 0, no home item
     scenario = out["scenario_mission"]
