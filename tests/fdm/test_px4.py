@@ -438,3 +438,27 @@ def test_px4_sitl_reboot_fault_comes_back_in_mission_with_a_fresh_offboard_strea
     assert ap.heartbeat_fields()[2] == px4_custom_mode(PX4_MODES["MISSION"])
     assert ap.offboard.last_s is None  # the stream is forgotten: PX4 needs it again
     assert _set_mode(handler, sitl.state.t_s, 6) == M.MAV_RESULT_TEMPORARILY_REJECTED
+
+
+def test_a_finished_mission_loiters_at_its_last_waypoint_in_mission():
+    ap, handler, _ = _vehicle()
+    nav = Navigator(NavParams(bank_limit_rad=math.radians(45.0), loiter_radius_m=80.0))
+    n = e = 0.0
+    course, speed, t = 0.0, 23.0, 0.0
+    events = []
+    while t < 200.0:
+        st = _state(t, n, e, 120.0, course, speed)
+        roll = nav.fly(st, ap.update(st))
+        course += G * math.tan(roll) / speed * DT
+        n += speed * math.cos(course) * DT
+        e += speed * math.sin(course) * DT
+        t = round(t + DT, 6)
+        events.extend(ap.drain_events())
+    assert [ev.seq for ev in events if ev.kind == "item_reached"] == [0, 1]
+    assert "Mission finished, loitering" in [ev.text for ev in events if ev.kind == "statustext"]
+    assert ap.mode_name == "MISSION" and ap.mission_state == M.MISSION_STATE_COMPLETE
+    assert ap.mission_current_fields()[:3] == (1, 2, M.MISSION_STATE_COMPLETE)
+    demand = ap.update(_state(t, n, e, 120.0, course, speed))
+    assert isinstance(demand, Loiter) and demand.radius_m == 80.0
+    assert demand.center_ne == pytest.approx((800.0, 800.0), abs=0.5)
+    assert math.dist((n, e), (800.0, 800.0)) < 80.0 * 1.5
