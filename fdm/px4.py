@@ -540,11 +540,20 @@ class Px4Autopilot(Autopilot):
         return super().set_mode(mode)
 
     def reboot(self, boot_mode: int) -> None:
+        """An in-flight reboot (as :meth:`Autopilot.reboot`: home, mission, cursor and armed
+        state kept); the offboard stream and the intended mode are forgotten, and a boot
+        mode that cannot run (MISSION without a mission) becomes HOLD."""
         self.offboard.reset()
         self.setpoint = None
         self.intended_mode = None
         self._finished = None
-        super().reboot(boot_mode)
+        self._guided = None
+        self._speed_override_m_s = None
+        self._bank_override = None
+        self.failsafe = False
+        self.mode = MANUAL  # so that the boot mode is entered
+        if not self.set_mode(boot_mode):
+            self.set_mode(LOITER)
 
     def _rtl_target(self, current_alt: float) -> Target:
         """Home, at max(current altitude, home + RTL_RETURN_ALT)."""

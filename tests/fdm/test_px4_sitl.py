@@ -230,3 +230,19 @@ def test_offboard_loss_returns_with_the_action_set_over_param_set(tmp_path):
     late = log.t_s > t_fs + 80.0
     dist = np.hypot(*(log.own_ned[late, :2] - home).T)
     assert dist.max() < 2.0 * 80.0, dist
+
+
+def test_px4_lockstep_flight_repeats_byte_for_byte(tmp_path):
+    def short(t: float, client) -> list:
+        out = [_setpoint()] if 1.0 - 1e-6 <= t <= 6.0 + 1e-6 else []
+        if _at(t, 3.0):
+            out.append(_set_offboard())
+        return out
+
+    logs = []
+    for run in ("a", "b"):
+        (tmp_path / run).mkdir()
+        _fly(tmp_path / run, ["--param", "COM_OBL_RC_ACT=5"], short, 12.0)
+        logs.append((tmp_path / run / "truth.jsonl").read_bytes())
+    assert logs[0] == logs[1]
+    assert b'"mode":"HOLD"' in logs[0] and b'"mode":"OFFBOARD"' in logs[0]
