@@ -7,6 +7,12 @@ wp_distance_m, altitude_error_m, airspeed_error_m_s) and sim time ``t_s``. Outpu
 message objects (the endpoint packs and sends them). State: per-message intervals and next-due
 times (:class:`StreamScheduler`). No sockets, no wall clock.
 
+Personalities (:mod:`fdm.personality`): an autopilot object may carry its own HEARTBEAT and
+MISSION_CURRENT encoding (``heartbeat_fields()``, ``mission_current_fields()``, as
+:class:`fdm.px4.Px4Autopilot` does); without them the ArduPlane encoding below is used.
+AUTOPILOT_VERSION's capabilities and version are the encoder's (``capabilities``,
+``flight_sw_version``; ArduPilot's by default).
+
 Units are converted here and only here: degE7, mm, cm/s, cdeg, ms since boot
 (``time_boot_ms = round((t_s - boot_s) * 1000)``, ``time_usec`` likewise; ``boot_s`` is 0
 until an injected autopilot reboot, :mod:`fdm.faults`).
