@@ -5,8 +5,9 @@ underneath; this module changes what the vehicle *is* on MAVLink: its HEARTBEAT,
 and their rules, its mission convention, its parameters, its command answers, PX4's offboard
 mode for fixed-wing and the offboard-loss failsafe. :class:`Px4Autopilot` subclasses
 :class:`fdm.autopilot.Autopilot` (its mode logic, mission runner and targets are reused),
-:class:`Px4CommandHandler` subclasses :class:`fdm.commands.CommandHandler`; :data:`PX4`
-bundles them with the parameter set for :class:`fdm.sim.Sitl`.
+:class:`Px4CommandHandler` subclasses :class:`fdm.commands.CommandHandler`;
+:func:`fdm.personality.personality` bundles them with :data:`PX4_PARAMS` for
+:class:`fdm.sim.Sitl`.
 
 Pure: time is sim (vehicle) time handed in (``state.t_s``, ``now_s``); no sockets, no clocks.
 
@@ -31,16 +32,16 @@ PX4 facts relied on (PX4-Autopilot main unless a version is named; MAVSDK main):
   ``now < last + COM_OF_LOSS_T``). Here: entry needs a stream (no gap >= COM_OF_LOSS_T) that
   began >= :data:`OFFBOARD_STREAM_MIN_S` ago and a last setpoint younger than COM_OF_LOSS_T.
 - Offboard loss (``commander/failsafe/failsafe.cpp`` ``checkModeFallback`` and
-  ``fromOffboardLossActParam``, ``failsafe.h``): COM_OBL_RC_ACT 0 Position, 1 Altitude,
-  2 Stabilized, 3 Return, 4 Land, 5 Hold, 6 Terminate, 7 Disarm; default 0 (Position). The
-  first three are manual-control fallbacks: with the manual control (RC) signal lost they are
-  replaced by NAV_RCL_ACT's action (``manualControlLossFallbackAction``; NAV_RCL_ACT 1 Hold,
-  2 Return — its default — 3 Land, ...). This SITL has no RC, so the default (Position) means
-  NAV_RCL_ACT's action: Return. The fallback is immediate (no COM_FAIL_ACT_T hold delay: the
-  mode fallback allows user takeover "Always"), clears when the condition clears (a fresh
-  setpoint stream puts the vehicle back in OFFBOARD while the user's intended mode is still
-  OFFBOARD), and any mode change by a GCS takes over. The STATUSTEXT is PX4's
-  ``mavlink_log_critical`` text "Failsafe activated" (``failsafe/framework.cpp``
+  ``fromOffboardLossActParam``, ``failsafe.h``): COM_OBL_RC_ACT 0 Position, 1 Altitude, 2
+  Stabilized, 3 Return, 4 Land, 5 Hold, 6 Terminate, 7 Disarm; default 0 (Position). The first
+  three are manual-control fallbacks: with the manual control (RC) signal lost they are replaced
+  by NAV_RCL_ACT's action (``manualControlLossFallbackAction``; NAV_RCL_ACT 1 Hold, 2 Return — its
+  default, ``commander_params.c`` — 3 Land, 5 Terminate, 6 Disarm). This SITL has no RC, so the
+  default (Position) means NAV_RCL_ACT's action: Return. The fallback is immediate (no
+  COM_FAIL_ACT_T hold delay: the mode fallback allows user takeover "Always"), clears when the
+  condition clears (a fresh setpoint stream puts the vehicle back in OFFBOARD while the user's
+  intended mode is still OFFBOARD), and any mode change by a GCS takes over. The STATUSTEXT is
+  PX4's ``mavlink_log_critical`` text "Failsafe activated" (``failsafe/framework.cpp``
   ``notifyUser``; the richer text travels as a PX4 event, which is not emulated).
 - NAV_LOITER_RAD: 80 m, 25..1000 (``navigator/navigator_params.c``), the loiter radius of
   Hold, Return and offboard position setpoints. COM_OF_LOSS_T default 1 s
@@ -209,7 +210,7 @@ PX4_PARAMS: tuple[ParamSpec, ...] = (
               "offboard loss action: 0 Position, 1 Altitude, 2 Stabilized (no RC here: "
               "NAV_RCL_ACT's action), 3 Return, 5 Hold",
               allowed=(OBL_POSITION, OBL_ALTITUDE, OBL_STABILIZED, OBL_RETURN, OBL_HOLD)),
-    ParamSpec("NAV_RCL_ACT", RCL_RETURN, INT32, 0, 7,
+    ParamSpec("NAV_RCL_ACT", RCL_RETURN, INT32, 1, 7,
               "manual control loss action: 1 Hold, 2 Return", allowed=(RCL_HOLD, RCL_RETURN)),
 )  # fmt: skip
 #: The shared flight code's (ArduPlane) parameter names -> PX4's.
