@@ -141,8 +141,8 @@ async def _session(port: int) -> dict:
         await offboard.start()
         await _first(telemetry.subscribe_flight_mode(), lambda m: m == FlightMode.OFFBOARD)
 
-        def near_offboard(pos):
-            return math.dist(_ne(pos), OFFBOARD_NE) < 150.0
+        def near_offboard(pos):  # on its loiter circle (NAV_LOITER_RAD 80 m) about the point
+            return math.dist(_ne(pos), OFFBOARD_NE) < 120.0
 
         out["at_offboard"] = await _first(telemetry.subscribe_position(), near_offboard, 60.0)
         await offboard.stop()  # MAVSDK: HOLD, setpoints stop
@@ -217,7 +217,9 @@ def test_mavsdk_mission_action_offboard_against_px4(tmp_path):
     off = [i for i, m in enumerate(modes) if m == "OFFBOARD"]
     ne = log.own_ned[off, :2]
     dist = np.hypot(ne[:, 0] - OFFBOARD_NE[0], ne[:, 1] - OFFBOARD_NE[1])
-    assert dist[-1] < dist[0] - 300.0 and dist.min() < 150.0
+    # (the client saw < 120 m; OFFBOARD went on until its stop arrived, so the truth log has
+    # a sample at least that close, give or take one 10 Hz sample's 2.3 m of flight)
+    assert dist[-1] < dist[0] - 300.0 and dist.min() < 125.0
     closest = off[int(np.argmin(dist))]
     assert -log.own_ned[closest, 2] == pytest.approx(150.0, abs=20.0)
     # RTL heads home
