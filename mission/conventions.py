@@ -3,7 +3,8 @@
 The companion past its decode edge, the SITL and the mission files all use these names instead
 of pymavlink's ``MAV_*`` constants, so a fact (which frames are global, what their altitude is
 measured from, which mission items are flown as waypoints, ArduPlane's mode numbers, PX4's
-custom-mode encoding, the default acceptance radius) has one definition. Pure: constants and one conversion.
+custom-mode encoding, the default acceptance radius) has one definition. Pure: constants and
+small conversions.
 
 Altitude frames: GLOBAL / GLOBAL_INT are AMSL; GLOBAL_RELATIVE_ALT(_INT) are above home; the
 terrain frames are above the terrain. Neither Swerve side has a terrain database, so terrain
