@@ -96,7 +96,9 @@ async def _scenario(port: int) -> dict:
 
         def near_goto(pos):
             n, e, _ = geodetic_to_ned(pos.latitude_deg, pos.longitude_deg, 0.0, ORIGIN)
-            return math.hypot(float(n) - GOTO_NE[0], float(e) - GOTO_NE[1]) < 150.0
+            # well inside the 150 m asserted on the truth log below: the telemetry the client
+            # sees and the truth sample nearest it are not the same instant
+            return math.hypot(float(n) - GOTO_NE[0], float(e) - GOTO_NE[1]) < 120.0
 
         out["at_goto"] = await _first(telemetry.subscribe_position(), near_goto, 60.0)
         await action.return_to_launch()
@@ -136,7 +138,7 @@ def test_mavsdk_discovers_flies_a_mission_goto_and_rtl(tmp_path):
     reached = [e["seq"] for e in log.events if e["what"] == "wp_reached"]
     assert reached[:2] == [1, 2]
     guided = [i for i, m in enumerate(modes) if m == "GUIDED"]
-    # the client commands RTL as soon as its telemetry shows the aircraft within 150 m; at
+    # the client commands RTL as soon as its telemetry shows the aircraft within 120 m; at
     # 15x the aircraft flies ~35 m per 0.1 s of wall-clock delay, so the distance is taken at
     # the closest GUIDED sample, not at the last one
     ne = log.own_ned[guided, :2]
