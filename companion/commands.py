@@ -1,7 +1,8 @@
 """What the companion asks the autopilot for, as values; the one way out is :mod:`companion.encode`.
 
 The setpoint stage (:mod:`companion.setpoints`) returns a :class:`Reposition` or a
-:class:`CourseCommand`, the takeover rules (:mod:`companion.takeover`) a :class:`ModeRequest`,
+:class:`CourseCommand` (ArduPlane) or a :class:`PositionTarget` (PX4 offboard), the takeover
+rules (:mod:`companion.takeover`) a :class:`ModeRequest` (ArduPlane) or :class:`Px4ModeRequest`,
 the start-up a :class:`ParamRequest`; the runner hands each to :func:`companion.encode.command`
 and sends the message over :class:`companion.link.Link`. Units: degrees for geodetic positions,
 metres, radians, m/s². Pure: frozen values, no MAVLink.
@@ -17,6 +18,8 @@ __all__ = [
     "LockstepAck",
     "ModeRequest",
     "ParamRequest",
+    "PositionTarget",
+    "Px4ModeRequest",
     "Reposition",
 ]
 
@@ -52,6 +55,34 @@ class ModeRequest:
 
 
 @dataclass(frozen=True)
+class Px4ModeRequest:
+    """Switch a PX4 autopilot to main mode ``main`` (and, in AUTO, sub mode ``sub``)
+    (:data:`mission.conventions.PX4_MODES`)."""
+
+    main: int
+    sub: int = 0
+
+
+@dataclass(frozen=True)
+class PositionTarget:
+    """A PX4 offboard setpoint: the point (``lat_deg``, ``lon_deg``) at ``alt_m`` above home,
+    the velocity there (``vn``, ``ve``, ``vd``, m/s, NED) and the acceleration (``an``, ``ae``,
+    ``ad``, m/s², NED), stamped with the vehicle time ``time_boot_ms`` it was made for. Yaw and
+    yaw rate are not commanded (a fixed-wing flies its course, not a heading)."""
+
+    lat_deg: float
+    lon_deg: float
+    alt_m: float
+    vn_m_s: float
+    ve_m_s: float
+    vd_m_s: float
+    an_m_s2: float
+    ae_m_s2: float
+    ad_m_s2: float
+    time_boot_ms: int = 0
+
+
+@dataclass(frozen=True)
 class ParamRequest:
     """Ask for the value of the autopilot parameter ``name``."""
 
@@ -67,4 +98,12 @@ class LockstepAck:
     time_boot_ms: int
 
 
-Command = Reposition | CourseCommand | ModeRequest | ParamRequest | LockstepAck
+Command = (
+    Reposition
+    | CourseCommand
+    | PositionTarget
+    | ModeRequest
+    | Px4ModeRequest
+    | ParamRequest
+    | LockstepAck
+)

@@ -6,7 +6,9 @@ type per thing the companion uses —
 
 - :class:`VehicleState` (ownship, local NED about the origin) from GLOBAL_POSITION_INT with the
   latest ATTITUDE and VFR_HUD (:class:`StateAssembler`);
-- :class:`VehicleMode` (mode number and name, armed) from an autopilot's HEARTBEAT;
+- :class:`VehicleMode` (mode number and name, armed, which autopilot) from an autopilot's
+  HEARTBEAT: ArduPlane's mode numbers, or PX4's main/sub custom modes when the HEARTBEAT's
+  ``autopilot`` field says PX4 (:func:`mission.conventions.px4_mode_name`);
 - :class:`Home` from HOME_POSITION;
 - :class:`TrafficReport` (one ADSB_VEHICLE, geodetic, its validity flags as booleans);
 - :class:`CommandAck` (COMMAND_ACK: refused? answering a setpoint?);
@@ -47,7 +49,15 @@ from dataclasses import dataclass
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from companion.state import VehicleState
-from mission.conventions import ARDUPLANE_MODE_NUMBERS, arduplane_mode_name
+from mission.conventions import (
+    ARDUPLANE_MODE_NUMBERS,
+    AUTOPILOT_PX4,
+    PX4_MODES,
+    arduplane_mode_name,
+    autopilot_name,
+    px4_mode_from_custom,
+    px4_mode_name,
+)
 from mission.frames import GeoOrigin, geodetic_to_ned
 
 __all__ = [
@@ -83,17 +93,34 @@ _NON_AUTOPILOT_TYPES = frozenset(
 
 @dataclass(frozen=True)
 class VehicleMode:
-    """The autopilot's mode and arming state from one HEARTBEAT."""
+    """The autopilot's mode and arming state from one HEARTBEAT. ``custom_mode`` is the
+    HEARTBEAT's (ArduPlane's mode number; PX4's packed main/sub mode); ``autopilot`` is
+    ``"ardupilot"``, ``"px4"`` or None (another autopilot, read as ArduPlane)."""
 
     custom_mode: int
     name: str
     armed: bool
     system_status: int
     time_s: float | None = None
+    autopilot: str | None = "ardupilot"
 
     @property
     def is_guided(self) -> bool:
-        return self.custom_mode == ARDUPLANE_MODE_NUMBERS["GUIDED"]
+        """ArduPlane's GUIDED."""
+        return self.autopilot != "px4" and self.custom_mode == ARDUPLANE_MODE_NUMBERS["GUIDED"]
+
+    @property
+    def is_offboard(self) -> bool:
+        """PX4's OFFBOARD."""
+        return (
+            self.autopilot == "px4"
+            and px4_mode_from_custom(self.custom_mode) == PX4_MODES["OFFBOARD"]
+        )
+
+    @property
+    def is_command_mode(self) -> bool:
+        """The mode the companion commands in: GUIDED on ArduPlane, OFFBOARD on PX4."""
+        return self.is_offboard if self.autopilot == "px4" else self.is_guided
 
 
 @dataclass(frozen=True)
@@ -229,14 +256,17 @@ def is_autopilot_heartbeat(msg, target_system: int | None = None) -> bool:
 
 
 def decode_heartbeat(msg, time_s: float | None = None) -> VehicleMode:
-    """HEARTBEAT -> :class:`VehicleMode` (ArduPlane custom modes)."""
+    """HEARTBEAT -> :class:`VehicleMode`: PX4's custom modes when ``msg.autopilot`` is
+    MAV_AUTOPILOT_PX4, ArduPlane's otherwise."""
     armed = bool(msg.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+    px4 = int(msg.autopilot) == AUTOPILOT_PX4
     return VehicleMode(
         custom_mode=int(msg.custom_mode),
-        name=arduplane_mode_name(msg.custom_mode),
+        name=px4_mode_name(msg.custom_mode) if px4 else arduplane_mode_name(msg.custom_mode),
         armed=armed,
         system_status=int(msg.system_status),
         time_s=time_s,
+        autopilot=autopilot_name(int(msg.autopilot)),
     )
 
 

@@ -23,6 +23,19 @@ What ArduPlane does with them (checked against ArduPlane/GCS_Mavlink.cpp):
   ``MAV_CMD_REQUEST_MESSAGE`` (param1 message id).
 - ``PARAM_REQUEST_READ`` by name (param_index -1).
 
+What PX4 does with the PX4 ones (checked against PX4's mavlink_receiver.cpp and
+fw_pos_control; the companion's setpoint docstring, :mod:`companion.setpoints`, has the
+fixed-wing meaning):
+
+- ``SET_POSITION_TARGET_GLOBAL_INT``, coordinate_frame GLOBAL_RELATIVE_ALT_INT (alt above
+  home), lat/lon degE7, vx/vy/vz m/s NED, afx/afy/afz m/s² NED, type_mask
+  POSITION_TARGET_TYPEMASK with yaw (1024) and yaw rate (2048) ignored and nothing else: every
+  position, velocity and acceleration field is used. Obeyed only in OFFBOARD, but it is also
+  PX4's proof of life for the offboard link: PX4 switches into OFFBOARD only after it has
+  arrived for a while, and falls back to its offboard-loss failsafe when it stops.
+- ``COMMAND_LONG MAV_CMD_DO_SET_MODE`` for PX4: param1 MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+  param2 the main mode, param3 the sub mode (AUTO's), as PX4's commander reads them.
+
 :func:`command` is the way out for the companion's command values (:mod:`companion.commands`):
 the stages past the edge return values, the runner encodes them here and the link sends them.
 """
@@ -39,6 +52,8 @@ from companion.commands import (
     LockstepAck,
     ModeRequest,
     ParamRequest,
+    PositionTarget,
+    Px4ModeRequest,
     Reposition,
 )
 
@@ -47,11 +62,20 @@ __all__ = [
     "command",
     "heartbeat",
     "param_request_read",
+    "position_target_global_int",
     "reposition",
     "request_message",
     "set_message_interval",
     "set_mode",
+    "set_mode_px4",
+    "OFFBOARD_TYPE_MASK",
 ]
+
+#: SET_POSITION_TARGET_GLOBAL_INT.type_mask: use position, velocity and acceleration; ignore
+#: yaw and yaw rate.
+OFFBOARD_TYPE_MASK = (
+    mavlink.POSITION_TARGET_TYPEMASK_YAW_IGNORE | mavlink.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE
+)
 
 
 def _finite(name: str, value: float) -> float:
@@ -171,6 +195,59 @@ def set_mode(
     )
 
 
+def set_mode_px4(
+    target_system: int, target_component: int, main: int, sub: int = 0
+) -> mavlink.MAVLink_command_long_message:
+    """DO_SET_MODE to a PX4 mode: param2 the main mode, param3 the sub mode."""
+    for name, value in (("main", main), ("sub", sub)):
+        if not 0 <= int(value) < 256:
+            raise ValueError(f"PX4 {name} mode must be in [0, 255], got {value}")
+    return _command_long(
+        target_system,
+        target_component,
+        mavlink.MAV_CMD_DO_SET_MODE,
+        mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+        int(main),
+        int(sub),
+    )
+
+
+def position_target_global_int(
+    target_system: int, target_component: int, target: PositionTarget
+) -> mavlink.MAVLink_set_position_target_global_int_message:
+    """SET_POSITION_TARGET_GLOBAL_INT for a PX4 offboard setpoint (module docstring): altitude
+    above home, position + velocity + acceleration used, yaw and yaw rate ignored. Raises
+    ValueError on a non-finite value or an out-of-range position."""
+    lat = _finite("lat_deg", target.lat_deg)
+    lon = _finite("lon_deg", target.lon_deg)
+    if not -90.0 <= lat <= 90.0:
+        raise ValueError(f"lat_deg must be in [-90, 90], got {lat}")
+    if not -180.0 <= lon <= 180.0:
+        raise ValueError(f"lon_deg must be in [-180, 180], got {lon}")
+    values = {
+        name: _finite(name, getattr(target, name))
+        for name in ("alt_m", "vn_m_s", "ve_m_s", "vd_m_s", "an_m_s2", "ae_m_s2", "ad_m_s2")
+    }
+    return mavlink.MAVLink_set_position_target_global_int_message(
+        time_boot_ms=int(target.time_boot_ms) & 0xFFFFFFFF,
+        target_system=target_system,
+        target_component=target_component,
+        coordinate_frame=mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
+        type_mask=OFFBOARD_TYPE_MASK,
+        lat_int=int(round(lat * 1e7)),
+        lon_int=int(round(lon * 1e7)),
+        alt=values["alt_m"],
+        vx=values["vn_m_s"],
+        vy=values["ve_m_s"],
+        vz=values["vd_m_s"],
+        afx=values["an_m_s2"],
+        afy=values["ae_m_s2"],
+        afz=values["ad_m_s2"],
+        yaw=0.0,
+        yaw_rate=0.0,
+    )
+
+
 def set_message_interval(
     target_system: int, target_component: int, message_id: int, rate_hz: float
 ) -> mavlink.MAVLink_command_long_message:
@@ -232,8 +309,12 @@ def command(value: Command, target_system: int, target_component: int):
         )
     if isinstance(value, CourseCommand):
         return change_heading(ts, tc, value.course_rad, value.lateral_accel_m_s2)
+    if isinstance(value, PositionTarget):
+        return position_target_global_int(ts, tc, value)
     if isinstance(value, ModeRequest):
         return set_mode(ts, tc, value.custom_mode)
+    if isinstance(value, Px4ModeRequest):
+        return set_mode_px4(ts, tc, value.main, value.sub)
     if isinstance(value, ParamRequest):
         return param_request_read(ts, tc, value.name)
     if isinstance(value, LockstepAck):

@@ -252,6 +252,8 @@ class Link:
             signing.counters = self.counters  # its verdicts are link counters
         self.target_system: int | None = None
         self.target_component: int | None = None
+        #: the autopilot's HEARTBEAT.autopilot (MAV_AUTOPILOT), from the heartbeat adopted
+        self.autopilot_id: int | None = None
         self.connected = False
         self.home_received = False
         self._port: Port | None = None
@@ -360,6 +362,7 @@ class Link:
     def _adopt(self, heartbeat) -> None:
         self.target_system = heartbeat.get_srcSystem()
         self.target_component = heartbeat.get_srcComponent()
+        self.autopilot_id = int(heartbeat.autopilot)
         self._mav.srcSystem = self.target_system  # we are a component of the vehicle
         self.counters["identified"] += 1
 

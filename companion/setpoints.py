@@ -1,13 +1,16 @@
-"""Setpoint schemes: from the current path and the ownship to a GUIDED command, at a steady rate.
+"""Setpoint schemes: from the current path and the ownship to a GUIDED (ArduPlane) or OFFBOARD
+(PX4) setpoint, at a steady rate.
 
 Inputs: the current path as a :class:`companion.guidance.vector_field.PathTable` (NED
 north/east, m), the ownship :class:`companion.decode.VehicleState`, the target altitude (m
 above the origin), vehicle time ``now_s``. Outputs: a command value when one is due — a
-:class:`companion.commands.Reposition` or :class:`companion.commands.CourseCommand`, which the
-runner encodes (:func:`companion.encode.command`) and sends — else None. Rate: ``rate_hz`` of
-vehicle time (default 5 Hz). State: the next due time, the last carrot, counters.
+:class:`companion.commands.Reposition` or :class:`companion.commands.CourseCommand`
+(ArduPlane), a :class:`companion.commands.PositionTarget` (PX4), which the runner encodes
+(:func:`companion.encode.command`) and sends — else None. Rate: ``rate_hz`` of vehicle time
+(default 5 Hz for ArduPlane, 10 Hz for PX4's offboard). State: the next due time, the last
+carrot / target, counters.
 
-Schemes:
+Schemes (``reposition`` and ``course`` for ArduPlane, ``offboard`` for PX4):
 
 - ``reposition`` (default): a reposition (DO_REPOSITION) to a *carrot* ``carrot_distance_m``
   ahead of the aircraft on the bearing ψ_r + λ, where ψ_r is the vector field's course at the
@@ -38,6 +41,34 @@ Schemes:
   course at the aircraft, and a lateral-acceleration limit v² κmax. A heading command has no
   timeout in ArduPlane: if Swerve dies the aircraft flies that course forever — hence not the
   default.
+- ``offboard`` (PX4's; the default there): SET_POSITION_TARGET_GLOBAL_INT with position,
+  velocity and acceleration, altitude above home (GLOBAL_RELATIVE_ALT_INT), yaw and yaw rate
+  ignored, at ``rate_hz`` >= 10 Hz of vehicle time. What PX4's fixed-wing position controller
+  does with it in OFFBOARD (fw_pos_control; the SITL's PX4 personality implements the same
+  contract): with position and velocity valid it *follows a path* — the position is taken as
+  the closest point on the path and the velocity's direction as the path tangent there, so
+  the aircraft converges onto and tracks the straight line through the point along the
+  velocity (its lateral guidance, NPFG, does the convergence; the companion need not lead);
+  a valid acceleration's component normal to the velocity becomes the path's curvature
+  (radius |v|² / |a⊥|, on the side a⊥ points to), which the controller flies as a roll
+  feed-forward; a position alone is loitered about. So the companion sends, from its planned
+  NURBS path (:meth:`PathTable.at_arc`: point, tangent, curvature):
+  * position: the path point ``L`` of arc ahead of the point closest to the aircraft, with
+    L = v · (T/2 + ``lookahead_latency_s``), v the ground speed, T = 1/``rate_hz``: PX4
+    keeps a setpoint until the next one replaces it, T later, and it arrives a loop-and-link
+    latency after it was made, so this is the point closest to the aircraft halfway through
+    the setpoint's life (≈ 2.3 m at 23 m/s and 10 Hz; a "carrot" further ahead would make
+    PX4 track the tangent line of a point ahead, which cuts inside every turn by κL²/2);
+  * velocity: the unit tangent there × the ground speed (horizontal; vz 0, the altitude is
+    held by the position's altitude);
+  * acceleration: the centripetal κ v² along the normal towards the turn's centre (⟂ the
+    tangent; 0 on straight pieces), with the same v, so PX4's radius |v|²/|a| is 1/|κ|.
+  **If Swerve dies** PX4 stops receiving setpoints; after ``COM_OF_LOSS_T`` seconds (vehicle
+  time; default :data:`mission.conventions.PX4_COM_OF_LOSS_T_DEFAULT_S`) its offboard-loss
+  failsafe switches to the ``COM_OBL_RC_ACT`` action (Hold — a loiter about the position —,
+  RTL, Land, ...). Meanwhile it flies on along the last tangent line with the last curvature
+  feed-forward: at most ``COM_OF_LOSS_T`` · v (≈ 23 m) along the last safe path's tangent
+  before the failsafe mode takes over. Never an unbounded straight line either.
 """
 
 from __future__ import annotations
@@ -47,14 +78,32 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from companion.commands import CourseCommand, Reposition
+from companion.commands import CourseCommand, PositionTarget, Reposition
 from companion.guidance.vector_field import GuidanceParams, PathTable, vector_field
 from companion.state import VehicleState
 from mission.frames import ned_to_geodetic
 
-__all__ = ["SCHEMES", "SetpointConfig", "SetpointStream", "field_course", "lead_angle_rad"]
+__all__ = [
+    "AUTOPILOT_SCHEMES",
+    "DEFAULT_RATE_HZ",
+    "SCHEMES",
+    "SetpointConfig",
+    "SetpointStream",
+    "field_course",
+    "lead_angle_rad",
+    "offboard_target",
+]
 
-SCHEMES = ("reposition", "course")
+SCHEMES = ("reposition", "course", "offboard")
+#: The schemes each autopilot is commanded with (its first is the default).
+AUTOPILOT_SCHEMES: dict[str, tuple[str, ...]] = {
+    "ardupilot": ("reposition", "course"),
+    "px4": ("offboard",),
+}
+#: Default rate (Hz of vehicle time) per scheme.
+DEFAULT_RATE_HZ: dict[str, float] = {"reposition": 5.0, "course": 5.0, "offboard": 10.0}
+#: PX4 leaves OFFBOARD when offboard setpoints come slower than 2 Hz.
+PX4_MIN_RATE_HZ = 2.0
 _TIME_TOL_S = 5e-4  # vehicle time has 1 ms resolution
 
 
@@ -71,10 +120,20 @@ class SetpointConfig:
     loiter_radius_m: float = 60.0
     feedforward_dt_s: float = 0.5
     turn_demand_fraction: float = 0.9
+    lookahead_latency_s: float = 0.05
 
     def __post_init__(self) -> None:
         if self.scheme not in SCHEMES:
             raise ValueError(f"scheme must be one of {SCHEMES}, got {self.scheme!r}")
+        if self.scheme == "offboard" and not self.rate_hz > PX4_MIN_RATE_HZ:
+            raise ValueError(
+                f"the offboard setpoint rate must be > {PX4_MIN_RATE_HZ:g} Hz (PX4 leaves "
+                f"OFFBOARD below it), got {self.rate_hz}"
+            )
+        if not (math.isfinite(self.lookahead_latency_s) and self.lookahead_latency_s >= 0.0):
+            raise ValueError(
+                f"SetpointConfig.lookahead_latency_s must be >= 0, got {self.lookahead_latency_s}"
+            )
         for name in (
             "rate_hz",
             "carrot_distance_m",
@@ -132,6 +191,26 @@ def field_course(
     return psi, dpsi / dt_s
 
 
+def offboard_target(
+    table: PathTable,
+    position_ne_m,
+    speed_m_s: float,
+    lookahead_m: float,
+    hint: int | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """The ``offboard`` scheme's geometry (module docstring): (point (2,), velocity (2,),
+    acceleration (2,), closest segment index for the next call's ``hint``), NED north/east,
+    for an aircraft at ``position_ne_m`` flying at ``speed_m_s``: the path point ``lookahead_m``
+    of arc beyond the closest one, the tangent there × the speed, the centripetal κ v²
+    towards the centre of the turn."""
+    index, _, _, _, arc = table.closest(np.asarray(position_ne_m, dtype=float)[:2], hint)
+    point, tangent, kappa = table.at_arc(arc + lookahead_m)
+    velocity = speed_m_s * tangent
+    right_normal = np.array([-tangent[1], tangent[0]])  # NED: 90 deg clockwise of the tangent
+    accel = kappa * speed_m_s**2 * right_normal  # kappa > 0 turns right: centre to the right
+    return point, velocity, accel, index
+
+
 class SetpointStream:
     """Emits the configured scheme's command at ``rate_hz`` of vehicle time."""
 
@@ -144,6 +223,8 @@ class SetpointStream:
         self.last_carrot_ne: np.ndarray | None = None
         self.last_bearing_rad: float | None = None
         self.last_course_rad: float | None = None
+        self.last_target: PositionTarget | None = None
+        self._hint: tuple[PathTable, int] | None = None
         self.sent = 0
 
     def due(self, now_s: float) -> bool:
@@ -160,7 +241,7 @@ class SetpointStream:
         altitude_m: float,
         home_alt_amsl_m: float | None,
         now_s: float,
-    ) -> Reposition | CourseCommand | None:
+    ) -> Reposition | CourseCommand | PositionTarget | None:
         """The command to send now (and advance the schedule), or None if not due."""
         if not self.due(now_s):
             return None
@@ -171,6 +252,11 @@ class SetpointStream:
             self.next_due_s = now_s + self.period_s
         pos = np.array([state.north_m, state.east_m])
         cfg = self.config
+        if cfg.scheme == "offboard":
+            command = self._offboard(table, state, pos, altitude_m, home_alt_amsl_m, now_s)
+            self.last_sent_s = now_s
+            self.sent += 1
+            return command
         course_now = state.course_rad if state.groundspeed_m_s > 3.0 else state.yaw_rad
         if not math.isfinite(course_now):
             course_now = 0.0
@@ -205,3 +291,40 @@ class SetpointStream:
         self.last_sent_s = now_s
         self.sent += 1
         return command
+
+    def _offboard(
+        self,
+        table: PathTable,
+        state: VehicleState,
+        pos: np.ndarray,
+        altitude_m: float,
+        home_alt_amsl_m: float | None,
+        now_s: float,
+    ) -> PositionTarget:
+        speed = state.groundspeed_m_s
+        if not (math.isfinite(speed) and speed > 3.0):
+            speed = self.guidance.airspeed_m_s
+        lookahead = speed * (0.5 / self.config.rate_hz + self.config.lookahead_latency_s)
+        hint = self._hint[1] if self._hint is not None and self._hint[0] is table else None
+        point, vel, acc, index = offboard_target(table, pos, speed, lookahead, hint)
+        self._hint = (table, index)
+        lat, lon, _ = ned_to_geodetic(point[0], point[1], -altitude_m, state.origin)
+        # above home, vertically (no earth curvature); home unknown: the origin is home
+        home = state.origin.alt_amsl_m if home_alt_amsl_m is None else home_alt_amsl_m
+        alt_rel = state.origin.alt_amsl_m + altitude_m - home
+        target = PositionTarget(
+            float(lat),
+            float(lon),
+            float(alt_rel),
+            float(vel[0]),
+            float(vel[1]),
+            0.0,
+            float(acc[0]),
+            float(acc[1]),
+            0.0,
+            int(round(now_s * 1000.0)),
+        )
+        self.last_target = target
+        self.last_carrot_ne = point
+        self.last_course_rad = math.atan2(vel[1], vel[0])
+        return target

@@ -20,7 +20,50 @@ from pathlib import Path
 
 from companion.fly.replanner import AircraftSettings
 
-__all__ = ["fly", "resolve_settings"]
+__all__ = ["fly", "resolve_autopilot", "resolve_settings", "setpoint_config"]
+
+AUTOPILOT_CHOICES = ("auto", "ardupilot", "px4")
+
+
+def resolve_autopilot(requested: str, heartbeat_autopilot: int | None) -> str:
+    """``"ardupilot"`` or ``"px4"``: the ``--autopilot`` given, or for ``auto`` the one the
+    vehicle's HEARTBEAT.autopilot names (:func:`mission.conventions.autopilot_name`).
+    ValueError (with the reason) when auto finds neither, or when the one given contradicts
+    a HEARTBEAT that names the other (an unknown autopilot may be forced to either)."""
+    from mission.conventions import AUTOPILOTS, autopilot_name
+
+    if requested not in AUTOPILOT_CHOICES:
+        raise ValueError(f"--autopilot must be one of {', '.join(AUTOPILOT_CHOICES)}")
+    seen = None if heartbeat_autopilot is None else autopilot_name(heartbeat_autopilot)
+    known = ", ".join(f"{name} {value}" for name, value in AUTOPILOTS.items())
+    if requested == "auto":
+        if seen is None:
+            raise ValueError(
+                f"--autopilot auto: the vehicle's HEARTBEAT.autopilot is {heartbeat_autopilot}, "
+                f"neither ArduPilot nor PX4 (MAV_AUTOPILOT {known}); give --autopilot "
+                "ardupilot or --autopilot px4 to fly it as one"
+            )
+        return seen
+    if seen is not None and seen != requested:
+        raise ValueError(
+            f"--autopilot {requested}: the vehicle's HEARTBEAT says it is {seen} "
+            f"(autopilot {heartbeat_autopilot}); use --autopilot {seen} or auto"
+        )
+    return requested
+
+
+def setpoint_config(args, autopilot: str):
+    """The :class:`companion.setpoints.SetpointConfig` for ``autopilot``: ``--setpoint`` (or
+    the autopilot's default scheme), ``--setpoint-rate`` (or the scheme's default rate),
+    ``--carrot-distance``. ValueError for a scheme the autopilot is not commanded with."""
+    from companion.setpoints import AUTOPILOT_SCHEMES, DEFAULT_RATE_HZ, SetpointConfig
+
+    allowed = AUTOPILOT_SCHEMES[autopilot]
+    scheme = args.setpoint if args.setpoint is not None else allowed[0]
+    if scheme not in allowed:
+        raise ValueError(f"--setpoint {scheme} is not for {autopilot} (use {' or '.join(allowed)})")
+    rate = args.setpoint_rate if args.setpoint_rate is not None else DEFAULT_RATE_HZ[scheme]
+    return SetpointConfig(scheme=scheme, rate_hz=rate, carrot_distance_m=args.carrot_distance)
 
 
 def resolve_settings(args, scenario) -> AircraftSettings:
@@ -70,7 +113,14 @@ def resync_after_reboot(
     if not vehicle_mission:
         return backlog
     items = download(link, decoder, MISSION_TYPE_MISSION, backlog.append, timeout_s=timeout_s)
-    plan = plan_from_mission(items, decoder.origin, home.alt_amsl_m, None, source="vehicle")
+    plan = plan_from_mission(
+        items,
+        decoder.origin,
+        home.alt_amsl_m,
+        None,
+        source="vehicle",
+        home_item=runner.config.autopilot != "px4",
+    )
     old = runner.plan
     same = len(plan.waypoints) == len(old.waypoints) and all(
         abs(a.north_m - b.north_m) < 0.5 and abs(a.east_m - b.east_m) < 0.5
@@ -113,7 +163,6 @@ def fly(args) -> int:  # noqa: C901 - linear start-up sequence
     from companion.guidance.vector_field import GuidanceParams
     from companion.link import Link, LinkConfig, LinkError, LinkTimeout, open_port
     from companion.logs import PlannerLog, TlogWriter
-    from companion.setpoints import SetpointConfig
     from companion.takeover import TakeoverConfig
     from companion.tracker import TrackerConfig
 
@@ -134,14 +183,16 @@ def fly(args) -> int:  # noqa: C901 - linear start-up sequence
         except (ScenarioError, OSError) as exc:
             _err(str(exc))
             return 2
+    requested = getattr(args, "autopilot", "auto") or "auto"
+    # until the heartbeat says (auto): the autopilot the setpoint options are for
+    provisional = requested
+    if requested == "auto":
+        provisional = "px4" if args.setpoint == "offboard" else "ardupilot"
     try:
         settings = resolve_settings(args, scenario)
+        # an autopilot given: its setpoint options are checked before connecting
         config = FlyConfig(
-            setpoints=SetpointConfig(
-                scheme=args.setpoint,
-                rate_hz=args.setpoint_rate,
-                carrot_distance_m=args.carrot_distance,
-            ),
+            setpoints=setpoint_config(args, provisional),
             takeover=TakeoverConfig(takeover=args.takeover, on_complete=args.on_complete),
             tracker=TrackerConfig(
                 own_icao=args.own_icao,
@@ -155,6 +206,7 @@ def fly(args) -> int:  # noqa: C901 - linear start-up sequence
             ),
             replan_period_s=args.replan_period,
             lockstep=getattr(args, "lockstep", False),
+            autopilot=provisional,
         )
         link_config = LinkConfig(sysid=args.sysid)
         signing = _signing(args)
@@ -215,7 +267,21 @@ def fly(args) -> int:  # noqa: C901 - linear start-up sequence
         except LinkError as exc:
             _err(str(exc))
             return 1
-        _err(f"connected to system {link.target_system} on {args.connect} {since()}")
+        try:
+            autopilot = resolve_autopilot(requested, link.autopilot_id)
+            if autopilot != config.autopilot:
+                from dataclasses import replace
+
+                config = replace(
+                    config, autopilot=autopilot, setpoints=setpoint_config(args, autopilot)
+                )
+        except ValueError as exc:
+            _err(str(exc))
+            return 2
+        _err(
+            f"connected to system {link.target_system} on {args.connect} ({autopilot}, "
+            f"{config.setpoints.scheme} setpoints at {config.setpoints.rate_hz:g} Hz) {since()}"
+        )
         try:
             setup = start_up(
                 link,

@@ -8,14 +8,22 @@ hand-back failed); 2 bad usage or input (unreadable mission/scenario file, a bad
 
 Killing the process never leaves the aircraft flying an unbounded straight line with the default
 setpoint scheme: ArduPlane flies on to the last reposition (at most ``--carrot-distance`` ahead,
-along the last commanded course of the safe path) and loiters there.
+along the last commanded course of the safe path) and loiters there; PX4 flies on along the
+last setpoint's tangent for ``COM_OF_LOSS_T`` seconds, then its offboard-loss failsafe
+(``COM_OBL_RC_ACT``: Hold, Return, ...) takes over (:mod:`companion.setpoints`).
+
+``--autopilot auto`` (default) reads the autopilot from its HEARTBEAT; an autopilot that is
+neither ArduPilot nor PX4 is an error (exit 2) unless ``--autopilot`` names one.
 """
 
 from __future__ import annotations
 
 import argparse
 
-HELP = "fly a mission as the companion computer: replan around traffic, stream GUIDED setpoints"
+HELP = (
+    "fly a mission as the companion computer: replan around traffic, stream GUIDED (ArduPlane) "
+    "or OFFBOARD (PX4) setpoints"
+)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -48,13 +56,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     a("--tlog", metavar="FILE", help="telemetry log (default LOG_DIR/fly.tlog)")
     a(
-        "--setpoint",
-        choices=("reposition", "course"),
-        default="reposition",
-        help="GUIDED repositions along the path (default; loiters if Swerve dies) or "
-        "GUIDED_CHANGE_HEADING course commands",
+        "--autopilot",
+        choices=("auto", "ardupilot", "px4"),
+        default="auto",
+        help="the autopilot's rules: ArduPlane (GUIDED) or PX4 (OFFBOARD); auto (default) "
+        "from its HEARTBEAT",
     )
-    a("--takeover", action="store_true", help="ask for GUIDED (DO_SET_MODE) instead of waiting")
+    a(
+        "--setpoint",
+        choices=("reposition", "course", "offboard"),
+        default=None,
+        help="ArduPlane: GUIDED repositions along the path (default; loiters if Swerve dies) "
+        "or GUIDED_CHANGE_HEADING course commands; PX4: offboard position+velocity+"
+        "acceleration targets (its only scheme)",
+    )
+    a(
+        "--takeover",
+        action="store_true",
+        help="ask for GUIDED / OFFBOARD (DO_SET_MODE) instead of waiting (PX4: after 1 s of "
+        "setpoint stream)",
+    )
     a(
         "--on-complete",
         choices=("loiter", "rtl", "auto"),
@@ -88,7 +109,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     a("--track-expiry", type=float, default=10.0, help="drop tracks silent for S s (default 10)")
     a("--own-icao", type=lambda s: int(s, 0), default=None, help="our own ICAO (ignored)")
     a("--replan-period", type=float, default=0.1, help="t_s, s of vehicle time (default 0.1)")
-    a("--setpoint-rate", type=float, default=5.0, help="setpoints per s of vehicle time (5)")
+    a(
+        "--setpoint-rate",
+        type=float,
+        default=None,
+        help="setpoints per s of vehicle time (default 5 for ArduPlane, 10 for PX4)",
+    )
     a(
         "--carrot-distance",
         type=float,

@@ -1,8 +1,12 @@
 """The flight plan the companion flies: waypoints and no-fly zones in the local NED frame.
 
-Inputs: a mission (:class:`mission.items.Mission`, seq 0 = home, as downloaded from the vehicle
-or read from a ``.plan`` / ``.waypoints`` file) with its geofence items, or a scenario
+Inputs: a mission (:class:`mission.items.Mission`, as downloaded from the vehicle or read from
+a ``.plan`` / ``.waypoints`` file) with its geofence items, or a scenario
 (:class:`mission.scenario.Scenario`). Outputs: a :class:`FlightPlan` (frozen). Pure.
+
+Home: ArduPilot's mission (and the mission files, which follow it) has home at seq 0, which is
+not a target; PX4's mission has no home item — every item is the mission, and home comes from
+HOME_POSITION only. ``plan_from_mission(..., home_item=False)`` reads a PX4 mission.
 
 Mission items used: NAV_WAYPOINT (16) and the loiter items (NAV_LOITER_UNLIM 17, _TURNS 18,
 _TIME 19) as waypoints at their positions; other items are skipped and counted. NAV_WAYPOINT
@@ -65,11 +69,14 @@ def plan_from_mission(
     home_alt_amsl_m: float,
     fence: Mission | None = None,
     source: str = "vehicle",
+    *,
+    home_item: bool = True,
 ) -> FlightPlan:
-    """Waypoints (seq >= 1) and exclusion zones from MAVLink mission/fence items."""
+    """Waypoints and exclusion zones from MAVLink mission/fence items: the waypoints from seq 1
+    when seq 0 is home (``home_item``: ArduPilot, the mission files), from seq 0 without (PX4)."""
     waypoints = []
     skipped = 0
-    for item in mission.items[1:]:  # seq 0 is home
+    for item in mission.items[1:] if home_item else mission.items:
         if item.command not in WAYPOINT_COMMANDS or item.frame not in GLOBAL_FRAMES:
             skipped += 1
             continue

@@ -40,7 +40,7 @@ waypoints not yet reached; no setpoints until it is there), requests the streams
 again (the rebooted autopilot's rates are its defaults), and re-reads home and the mission
 (``resync``, :func:`companion.fly.app.fly` gives it: a changed mission replaces the plan). A
 companion that was in control is WAITING again (``Takeover.vehicle_rebooted``): with
-``--takeover`` it asks for GUIDED again, since the boot mode is no pilot's choice.
+``--takeover`` it asks for GUIDED (OFFBOARD on PX4) again, since the boot mode is no pilot's choice.
 
 Lockstep (``FlyConfig.lockstep``, ``swerve fly --lockstep``; the SITL side and the message are
 described in :mod:`fdm.sim`): the vehicle waits at every GLOBAL_POSITION_INT until the
@@ -83,7 +83,7 @@ from typing import IO, TYPE_CHECKING
 import numpy as np
 
 from companion import encode
-from companion.commands import Command, LockstepAck, ModeRequest
+from companion.commands import Command, LockstepAck
 from companion.decode import CommandAck, TrafficReport, VehicleMode, VehicleTimeReset
 from companion.fly.replanner import PlanOutcome, PlanSource
 from companion.fly.worker import PlannerWorker
@@ -92,9 +92,8 @@ from companion.link import DROP_COUNTERS
 from companion.logs import PlannerLog, status_line
 from companion.setpoints import SetpointConfig, SetpointStream
 from companion.state import VehicleState
-from companion.takeover import Phase, Takeover, TakeoverConfig
+from companion.takeover import Phase, Takeover, TakeoverConfig, mode_rules
 from companion.tracker import Tracker, TrackerConfig
-from mission.conventions import arduplane_mode_name
 
 if TYPE_CHECKING:
     from companion.fly.startup import FlySetup
@@ -118,10 +117,12 @@ class FlyConfig:
     lockstep: bool = False  # acknowledge every vehicle time; wait for replans (module doc)
     lockstep_wait_s: float = 50.0  # wall seconds a lockstep tick waits for its replan at most
     lockstep_resend_s: float = 0.5  # wall seconds of silence before the last ack is resent
+    autopilot: str = "ardupilot"  # "ardupilot" | "px4": the takeover rules and mission form
 
     def __post_init__(self) -> None:
         if not self.replan_period_s > 0:
             raise ValueError(f"replan_period_s must be > 0, got {self.replan_period_s}")
+        mode_rules(self.autopilot)  # ValueError for an unknown autopilot
 
 
 def _or_zero(time_s: float | None) -> float:
@@ -164,7 +165,7 @@ class Runner:
         self.plan = setup.plan
         self.planner = planner
         self.tracker = Tracker(config.tracker)
-        self.takeover = Takeover(config.takeover)
+        self.takeover = Takeover(config.takeover, mode_rules(config.autopilot))
         self.planner_log = planner_log
         self.status_out = status_out
         self.worker = worker if worker is not None else PlannerWorker()
@@ -415,8 +416,9 @@ class Runner:
     def _command(self, now_s: float) -> None:
         decision = self.takeover.step(now_s, ready=self.table is not None)
         if decision.request_mode is not None:
-            self._send(ModeRequest(decision.request_mode))
-            self.counters[f"set_mode.{arduplane_mode_name(decision.request_mode)}"] += 1
+            rules = self.takeover.rules
+            self._send(rules.request(decision.request_mode))
+            self.counters[f"set_mode.{rules.name(decision.request_mode)}"] += 1
         if not decision.command or self.table is None:
             self.setpoints.reset()
             return

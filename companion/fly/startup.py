@@ -11,7 +11,11 @@ Where the flight plan comes from (``--mission``):
 
 - ``vehicle`` (default): MISSION download (:func:`companion.link.download`), then the FENCE
   download (exclusion zones -> no-fly zones; a vehicle without fence support simply yields
-  none: ``fence_error``).
+  none: ``fence_error``). ArduPilot's mission has home at seq 0, PX4's has no home item
+  (``FlyConfig.autopilot`` says which; home is HOME_POSITION either way).
+
+Parameters read: ArduPlane's L1 tuning (:data:`TUNING_PARAMS`, into the setpoint stage), or on
+PX4 the offboard-loss failsafe (:data:`PX4_PARAMS`, reported: :func:`px4_failsafe_text`).
 - ``FILE.plan`` / ``FILE.waypoints``: :func:`mission.files.read_mission_file` (mission + fence).
 - ``FILE.yaml`` / ``.yml`` / ``.json``: a scenario (:func:`mission.scenario.load_scenario`).
 
@@ -45,6 +49,20 @@ __all__ = ["TUNING_PARAMS", "FlySetup", "load_flight_plan", "start_up", "with_tu
 SCENARIO_SUFFIXES = (".yaml", ".yml", ".json")
 #: The ArduPlane parameters the setpoint stage is tuned with.
 TUNING_PARAMS = ("NAVL1_PERIOD", "NAVL1_DAMPING", "WP_LOITER_RAD")
+#: The PX4 parameters read at start-up: what PX4 does when the companion's stream stops (the
+#: offboard-loss timeout and action), reported to the user; nothing is tuned from them.
+PX4_PARAMS = ("COM_OF_LOSS_T", "COM_OBL_RC_ACT")
+#: COM_OBL_RC_ACT's values (PX4's commander parameters).
+PX4_OBL_ACTIONS = {
+    0: "Position",
+    1: "Altitude",
+    2: "Manual",
+    3: "Return",
+    4: "Land",
+    5: "Hold",
+    6: "Terminate",
+    7: "Disarm",
+}
 
 
 @dataclass(frozen=True)
@@ -92,7 +110,9 @@ def start_up(
     origin = scenario.origin if scenario is not None else None
     decoder = Decoder(link.target_system, StateAssembler(origin))
     backlog: list[Decoded] = []
-    if origin is None or mission == "vehicle":
+    px4 = config.autopilot == "px4"
+    # PX4's setpoints are above home: always know it there
+    if origin is None or mission == "vehicle" or px4:
         wait_home(link, decoder, backlog.append, timeout_s=home_timeout_s)
     home = decoder.home
     home_alt = home.alt_amsl_m if home is not None else decoder.origin.alt_amsl_m
@@ -104,11 +124,17 @@ def start_up(
         except Exception as exc:  # no fence support on the vehicle: no zones from it
             fence_error = str(exc)
             fence = Mission((), MISSION_TYPE_FENCE)
-        plan = plan_from_mission(mission_items, decoder.origin, home_alt, fence, source="vehicle")
+        plan = plan_from_mission(
+            mission_items, decoder.origin, home_alt, fence, source="vehicle", home_item=not px4
+        )
     else:
         plan = load_flight_plan(mission, decoder.origin, home_alt)
-    params = read_params(link, decoder, TUNING_PARAMS, backlog.append)
-    say(f"autopilot tuning: {params or 'not readable, ArduPlane defaults assumed'}")
+    if px4:
+        params = read_params(link, decoder, PX4_PARAMS, backlog.append)
+        say(px4_failsafe_text(params))
+    else:
+        params = read_params(link, decoder, TUNING_PARAMS, backlog.append)
+        say(f"autopilot tuning: {params or 'not readable, ArduPlane defaults assumed'}")
     if scenario is not None:
         plan = with_yaws_from(plan, scenario)
         if plan.source == "vehicle" and scenario.no_fly_zones:
@@ -121,11 +147,26 @@ def start_up(
         link,
         decoder,
         plan,
-        with_tuning(config, params),
+        config if px4 else with_tuning(config, params),
         params,
         tuple(backlog),
         fence_error,
     )
+
+
+def px4_failsafe_text(params: dict[str, float]) -> str:
+    """What PX4 will do if the companion's stream stops, from COM_OF_LOSS_T / COM_OBL_RC_ACT
+    (PX4's defaults named when the vehicle did not answer)."""
+    from mission.conventions import PX4_COM_OF_LOSS_T_DEFAULT_S
+
+    timeout = params.get("COM_OF_LOSS_T")
+    action = params.get("COM_OBL_RC_ACT")
+    t_text = f"{timeout:g} s" if timeout is not None else f"{PX4_COM_OF_LOSS_T_DEFAULT_S:g} s?"
+    if action is None:
+        a_text = "COM_OBL_RC_ACT not readable"
+    else:
+        a_text = PX4_OBL_ACTIONS.get(int(action), f"action {int(action)}")
+    return f"PX4 offboard-loss failsafe: after {t_text} without setpoints -> {a_text}"
 
 
 def load_flight_plan(mission_arg: str, origin: GeoOrigin, home_alt_amsl_m: float) -> FlightPlan:

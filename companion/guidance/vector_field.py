@@ -92,6 +92,38 @@ class PathTable:
             object.__setattr__(self, "_seg_cache", seg)
         return seg
 
+    @property
+    def curvature_per_m(self) -> np.ndarray:
+        """Signed curvature (M,) in 1/m at each point: the rate of the tangent's direction
+        (atan2(east, north)) along the arc, central differences of the tangents (exact from a
+        NURBS's derivative in :meth:`from_curves`); positive turns clockwise seen from above
+        (to the right). Cached."""
+        kappa = self.__dict__.get("_kappa_cache")
+        if kappa is None:
+            theta = np.unwrap(np.arctan2(self.tangents[:, 1], self.tangents[:, 0]))
+            kappa = np.zeros(len(theta))
+            if len(theta) >= 3:
+                ds = np.maximum(self.arc_m[2:] - self.arc_m[:-2], 1e-9)
+                kappa[1:-1] = (theta[2:] - theta[:-2]) / ds
+            ends = np.maximum(np.diff(self.arc_m)[[0, -1]], 1e-9)
+            kappa[0] = (theta[1] - theta[0]) / ends[0]
+            kappa[-1] = (theta[-1] - theta[-2]) / ends[1]
+            object.__setattr__(self, "_kappa_cache", kappa)
+        return kappa
+
+    def at_arc(self, arc_m: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """(point (2,), unit tangent (2,), signed curvature 1/m) at arc length ``arc_m``,
+        linearly interpolated between samples; clipped to the path's ends."""
+        s = float(np.clip(arc_m, 0.0, self.length_m))
+        i = int(np.clip(np.searchsorted(self.arc_m, s, side="right") - 1, 0, len(self.arc_m) - 2))
+        span = self.arc_m[i + 1] - self.arc_m[i]
+        f = 0.0 if span <= 1e-12 else (s - self.arc_m[i]) / span
+        point = (1.0 - f) * self.points_m[i] + f * self.points_m[i + 1]
+        tan = (1.0 - f) * self.tangents[i] + f * self.tangents[i + 1]
+        tan = tan / max(float(np.linalg.norm(tan)), 1e-12)
+        kappa = self.curvature_per_m
+        return point, tan, float((1.0 - f) * kappa[i] + f * kappa[i + 1])
+
     def closest(self, point_m: np.ndarray, hint: int | None = None, window: int = 30):
         """Closest point on the polyline: (index i of segment start, fraction, point (2,),
         unit tangent (2,), arc_m). With a hint only segments within ``window`` are searched
