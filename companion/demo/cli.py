@@ -1,5 +1,8 @@
 """``swerve demo [SCENARIO] [--out DIR] [--speedup N] [--lockstep] [--no-vo] [--list]
-[--signing-key FILE] [--no-signing] [--allow-unsigned LIST]``.
+[--signing-key FILE] [--no-signing] [--allow-unsigned LIST] [--autopilot ardupilot|px4]``.
+
+``--autopilot px4`` flies the SITL's PX4 personality (``swerve sitl --autopilot px4``) with
+``swerve fly --autopilot px4`` (OFFBOARD setpoints); the default is ArduPlane.
 
 Flies a scenario end to end — ``swerve sitl`` and ``swerve fly`` as separate processes on
 free loopback ports (see :mod:`companion.demo.run`) — then scores the SITL's truth log
@@ -74,6 +77,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="LIST",
         help="message names/ids both processes accept unsigned (default RADIO_STATUS,RADIO)",
+    )
+    parser.add_argument(
+        "--autopilot",
+        choices=("ardupilot", "px4"),
+        default="ardupilot",
+        help="the SITL's autopilot personality and the companion's rules: ArduPlane "
+        "(default, GUIDED) or PX4 (OFFBOARD)",
     )
 
 
@@ -196,6 +206,7 @@ def run(args: argparse.Namespace) -> int:
         allow_unsigned=args.allow_unsigned,
         lockstep=args.lockstep,
         companion_kill=scenario.faults.companion_kill if scenario.faults is not None else None,
+        autopilot=args.autopilot,
     )
     # the flight is over: a further Ctrl-C must not cut the summary and report short
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -216,6 +227,8 @@ def run(args: argparse.Namespace) -> int:
     if scenario.faults is not None:
         summary["faults"] = fault_events(log, paths.faults_log)
     summary["vo"] = not args.no_vo
+    if args.autopilot != "ardupilot":
+        summary["autopilot"] = args.autopilot
     summary.update(input_counters(records))
     paths.summary.write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
     write_report(paths.report, log, records, summary)

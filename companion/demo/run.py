@@ -26,10 +26,11 @@ companion's — ``faults.companion_kill`` — are applied here, on vehicle time 
 truth log the SITL writes: at the first truth sample at or after ``at_s`` the companion is
 sent SIGKILL (no chance to flush or hand back, as a crash); with ``restart_after_s`` a new
 companion is started once the truth log reaches the kill time plus that delay, with
-``--takeover`` (the vehicle is still in GUIDED, loitering at the last setpoint, so it takes
-over at once) and without ``--preplan`` (it plans from where the aircraft is; its first plan
-includes the offline paths through the zones, ~10 s of wall time on a busy 2-core machine,
-during which the aircraft keeps loitering). The restarted
+``--takeover`` (ArduPlane: the vehicle is still in GUIDED, loitering at the last setpoint, so
+it takes over at once; PX4: the offboard-loss failsafe has left OFFBOARD, so it streams for a
+second and asks for OFFBOARD again) and without ``--preplan`` (it plans from where the
+aircraft is; its first plan includes the offline paths through the zones, ~10 s of wall time
+on a busy 2-core machine, during which the aircraft keeps loitering). The restarted
 companion logs under ``restart/`` (``restart/fly.tlog``, ``restart/planner.jsonl``,
 ``fly-restart.log``). Each kill and restart is a line of ``faults.jsonl``
 (``{"t_s", "what": "fault", "fault": "companion_kill", "phase": "start" | "end", "pid"}``;
@@ -264,6 +265,7 @@ def fly_scenario(
     allow_unsigned: str | None = None,
     lockstep: bool = False,
     companion_kill=None,
+    autopilot: str = "ardupilot",
 ) -> FlightOutcome:
     """Fly ``scenario_ref`` with a SITL and a companion process; return how it ended.
 
@@ -273,7 +275,9 @@ def fly_scenario(
     ``signing_key`` (a key file) and ``allow_unsigned`` are passed to both processes as
     ``--signing-key`` / ``--allow-unsigned``.
     ``companion_kill`` (a :class:`mission.scenario_types.CompanionKill`) kills the companion
-    and restarts it (module docstring).
+    and restarts it (module docstring). ``autopilot`` ``"px4"`` flies ``swerve sitl
+    --autopilot px4`` with ``swerve fly --autopilot px4`` (the ArduPlane commands are
+    unchanged otherwise).
     """
     paths.out_dir.mkdir(parents=True, exist_ok=True)
     port = free_udp_port()
@@ -312,6 +316,9 @@ def fly_scenario(
     if lockstep:
         sitl_cmd.append("--lockstep")
         fly_cmd.append("--lockstep")
+    if autopilot != "ardupilot":
+        sitl_cmd += ["--autopilot", autopilot]
+        fly_cmd += ["--autopilot", autopilot]
     if wall_limit_s is None:
         wall_limit_s = 30.0 + 2.0 * duration_s / max(speedup, 1e-3)
         if lockstep:  # as fast as the companion and the machine allow, up to the speedup
