@@ -394,9 +394,28 @@ class StateAssembler:
         return None
 
 
-def decode_param_value(msg) -> ParamValue:
-    """PARAM_VALUE -> :class:`ParamValue`."""
-    return ParamValue(_text(msg.param_id), float(msg.param_value))
+_INT_PARAM_TYPES = {
+    mavlink.MAV_PARAM_TYPE_UINT8: "<B",
+    mavlink.MAV_PARAM_TYPE_INT8: "<b",
+    mavlink.MAV_PARAM_TYPE_UINT16: "<H",
+    mavlink.MAV_PARAM_TYPE_INT16: "<h",
+    mavlink.MAV_PARAM_TYPE_UINT32: "<I",
+    mavlink.MAV_PARAM_TYPE_INT32: "<i",
+}
+
+
+def decode_param_value(msg, bytewise: bool = False) -> ParamValue:
+    """PARAM_VALUE -> :class:`ParamValue`. ``bytewise``: integer parameters travel as the
+    integer's bytes in the float field (PX4's MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE),
+    not as the float of the integer (ArduPilot's)."""
+    import struct
+
+    value = float(msg.param_value)
+    fmt = _INT_PARAM_TYPES.get(int(msg.param_type)) if bytewise else None
+    if fmt is not None:
+        raw = struct.pack("<f", value)[: struct.calcsize(fmt)]
+        value = float(struct.unpack(fmt, raw)[0])
+    return ParamValue(_text(msg.param_id), value)
 
 
 def _mission_message(msg) -> MissionMessage:

@@ -525,8 +525,17 @@ class _ParamRead:
     ``timeout_s``, or ``settle_s`` after the last answer (a vehicle answers the ones it has at
     once and never answers the others)."""
 
-    def __init__(self, link: Link, names, timeout_s: float, settle_s: float, ask_s: float = 0.5):
+    def __init__(
+        self,
+        link: Link,
+        names,
+        timeout_s: float,
+        settle_s: float,
+        ask_s: float = 0.5,
+        bytewise: bool = False,
+    ):
         self._link = link
+        self._bytewise = bytewise
         self.names = tuple(names)
         self.got: dict[str, float] = {}
         self._timeout_s, self._settle_s, self._ask_s = timeout_s, settle_s, ask_s
@@ -554,7 +563,7 @@ class _ParamRead:
 
     def handle(self, msg, now_s: float) -> list:
         if msg.get_type() == "PARAM_VALUE":
-            value = decode_param_value(msg)
+            value = decode_param_value(msg, self._bytewise)
             if value.name in self.names:
                 self.got[value.name] = value.value
                 self._last_answer = now_s
@@ -577,11 +586,12 @@ def read_params(
     sink,
     timeout_s: float = 1.5,
     settle_s: float = 0.4,
+    bytewise: bool = False,
 ) -> dict[str, float]:
     """The values of the parameters ``names`` the vehicle answered (PARAM_REQUEST_READ each;
     see :class:`_ParamRead` for when it stops). Missing ones are absent (the caller keeps
-    defaults)."""
-    reader = _ParamRead(link, names, timeout_s, settle_s)
+    defaults). ``bytewise``: the vehicle sends integer parameters bytewise (PX4)."""
+    reader = _ParamRead(link, names, timeout_s, settle_s, bytewise=bytewise)
     converse(link, decoder, reader, sink, poll_s=0.05)
     return reader.got
 

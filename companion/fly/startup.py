@@ -52,11 +52,12 @@ TUNING_PARAMS = ("NAVL1_PERIOD", "NAVL1_DAMPING", "WP_LOITER_RAD")
 #: The PX4 parameters read at start-up: what PX4 does when the companion's stream stops (the
 #: offboard-loss timeout and action), reported to the user; nothing is tuned from them.
 PX4_PARAMS = ("COM_OF_LOSS_T", "COM_OBL_RC_ACT")
-#: COM_OBL_RC_ACT's values (PX4's commander parameters).
+#: COM_OBL_RC_ACT's values (PX4's commander/failsafe); the first three need manual control
+#: (RC): without it PX4 falls back to NAV_RCL_ACT's action.
 PX4_OBL_ACTIONS = {
     0: "Position",
     1: "Altitude",
-    2: "Manual",
+    2: "Stabilized",
     3: "Return",
     4: "Land",
     5: "Hold",
@@ -130,7 +131,7 @@ def start_up(
     else:
         plan = load_flight_plan(mission, decoder.origin, home_alt)
     if px4:
-        params = read_params(link, decoder, PX4_PARAMS, backlog.append)
+        params = read_params(link, decoder, PX4_PARAMS, backlog.append, bytewise=True)
         say(px4_failsafe_text(params))
     else:
         params = read_params(link, decoder, TUNING_PARAMS, backlog.append)
@@ -166,6 +167,8 @@ def px4_failsafe_text(params: dict[str, float]) -> str:
         a_text = "COM_OBL_RC_ACT not readable"
     else:
         a_text = PX4_OBL_ACTIONS.get(int(action), f"action {int(action)}")
+        if int(action) in (0, 1, 2):
+            a_text += " (without manual control: NAV_RCL_ACT's action)"
     return f"PX4 offboard-loss failsafe: after {t_text} without setpoints -> {a_text}"
 
 

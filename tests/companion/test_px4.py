@@ -436,3 +436,20 @@ def test_runner_on_px4_hands_back_to_hold_with_the_stream_running_until_it_shows
     t_hold = [t for t, m in vehicle.sent_of("COMMAND_LONG", 176) if m.param2 == 4.0][0] * 1e-3
     sp = offboard_times(vehicle)
     assert sp.max() >= t_hold  # the stream did not stop before the hand-back was asked for
+
+
+def test_px4_integer_parameters_are_read_bytewise():
+    import struct
+
+    from companion.decode import decode_param_value
+
+    as_float = struct.unpack("<f", struct.pack("<i", 5))[0]  # PX4 puts the int's bytes there
+    msg = mavlink.MAVLink_param_value_message(
+        b"COM_OBL_RC_ACT", as_float, mavlink.MAV_PARAM_TYPE_INT32, 20, 3
+    )
+    assert decode_param_value(msg, bytewise=True).value == 5.0
+    assert decode_param_value(msg).value == pytest.approx(as_float)  # ArduPilot's reading
+    real = mavlink.MAVLink_param_value_message(
+        b"COM_OF_LOSS_T", 2.5, mavlink.MAV_PARAM_TYPE_REAL32, 20, 4
+    )
+    assert decode_param_value(real, bytewise=True).value == 2.5
