@@ -54,20 +54,30 @@ Schemes (``reposition`` and ``course`` for ArduPlane, ``offboard`` for PX4):
   feed-forward; a position alone is loitered about. So the companion sends, from its planned
   NURBS path (:meth:`PathTable.at_arc`: point, tangent, curvature):
   * position: the path point ``L`` of arc ahead of the point closest to the aircraft, with
-    L = v · (T/2 + ``lookahead_latency_s``), v the ground speed, T = 1/``rate_hz``: PX4
-    keeps a setpoint until the next one replaces it, T later, and it arrives a loop-and-link
-    latency after it was made, so this is the point closest to the aircraft halfway through
-    the setpoint's life (≈ 2.3 m at 23 m/s and 10 Hz; a "carrot" further ahead would make
-    PX4 track the tangent line of a point ahead, which cuts inside every turn by κL²/2);
+    L = v · (T/2 + ``lookahead_latency_s`` + ``roll_response_s``), v the ground speed,
+    T = 1/``rate_hz``. PX4 takes the point as the closest one, so with L = 0 the curvature
+    feed-forward would start as the aircraft reaches the bend — but it acts through the roll
+    loop, which needs about two roll time constants (FW_R_TC 0.4 s in PX4, 0.5 s in the
+    SITL's loop: 86 % of a first-order step) to bank most of the way; meanwhile the aircraft
+    drifts outside the bend and the path follower's correction adds to the feed-forward.
+    ``roll_response_s`` (0.9 s) moves the whole setpoint — point, tangent, curvature — that
+    far ahead so the bank has built when the bend arrives, and T/2 + latency (0.05 + 0.05 s)
+    account for the setpoint being kept for a period and arriving a loop-and-link latency
+    after it was made: L ≈ 23 m at 23 m/s and 10 Hz. The price is a cut inside each bend of
+    about κL²/2 (2.6 m at 23 m and κ = 1/100 m). Measured in the SITL (``crowded``, lockstep):
+    flown curvature 1.08 κmax with L = v·0.1 s, 1.04 with v·0.5 s, 0.97 with v·1.0 s, for a
+    path planned to 0.9 κmax;
   * velocity: the unit tangent there × the ground speed (horizontal; vz 0, the altitude is
     held by the position's altitude);
   * acceleration: the centripetal κ v² along the normal towards the turn's centre (⟂ the
     tangent; 0 on straight pieces), with the same v, so PX4's radius |v|²/|a| is 1/|κ|.
   **If Swerve dies** PX4 stops receiving setpoints; after ``COM_OF_LOSS_T`` seconds (vehicle
   time; default :data:`mission.conventions.PX4_COM_OF_LOSS_T_DEFAULT_S`) its offboard-loss
-  failsafe switches to the ``COM_OBL_RC_ACT`` action (Hold — a loiter about the position —,
-  RTL, Land, ...). Meanwhile it flies on along the last tangent line with the last curvature
-  feed-forward: at most ``COM_OF_LOSS_T`` · v (≈ 23 m) along the last safe path's tangent
+  failsafe switches to the ``COM_OBL_RC_ACT`` action: 5 Hold (a loiter about where it is),
+  3 Return (RTL), 4 Land, ...; the default 0 Position — like 1 Altitude and 2 Stabilized —
+  needs manual control, and without RC PX4 takes ``NAV_RCL_ACT``'s action instead (default
+  Return). Meanwhile it flies on along the last setpoint's tangent line with its curvature
+  feed-forward: ``COM_OF_LOSS_T`` · v (≈ 23 m at the default 1 s) along the last safe path
   before the failsafe mode takes over. Never an unbounded straight line either.
 """
 
@@ -121,6 +131,7 @@ class SetpointConfig:
     feedforward_dt_s: float = 0.5
     turn_demand_fraction: float = 0.9
     lookahead_latency_s: float = 0.05
+    roll_response_s: float = 0.9
 
     def __post_init__(self) -> None:
         if self.scheme not in SCHEMES:
@@ -130,10 +141,15 @@ class SetpointConfig:
                 f"the offboard setpoint rate must be > {PX4_MIN_RATE_HZ:g} Hz (PX4 leaves "
                 f"OFFBOARD below it), got {self.rate_hz}"
             )
-        if not (math.isfinite(self.lookahead_latency_s) and self.lookahead_latency_s >= 0.0):
-            raise ValueError(
-                f"SetpointConfig.lookahead_latency_s must be >= 0, got {self.lookahead_latency_s}"
-            )
+        for name in ("lookahead_latency_s", "roll_response_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"SetpointConfig.{name} must be >= 0, got {value}")
+
+    def offboard_lookahead_s(self) -> float:
+        """The offboard setpoint's look-ahead in time (s): L = v times this (module
+        docstring)."""
+        return 0.5 / self.rate_hz + self.lookahead_latency_s + self.roll_response_s
         for name in (
             "rate_hz",
             "carrot_distance_m",
@@ -304,7 +320,7 @@ class SetpointStream:
         speed = state.groundspeed_m_s
         if not (math.isfinite(speed) and speed > 3.0):
             speed = self.guidance.airspeed_m_s
-        lookahead = speed * (0.5 / self.config.rate_hz + self.config.lookahead_latency_s)
+        lookahead = speed * self.config.offboard_lookahead_s()
         hint = self._hint[1] if self._hint is not None and self._hint[0] is table else None
         point, vel, acc, index = offboard_target(table, pos, speed, lookahead, hint)
         self._hint = (table, index)

@@ -1,8 +1,11 @@
 """``swerve demo [SCENARIO] [--out DIR] [--speedup N] [--lockstep] [--no-vo] [--list]
-[--signing-key FILE] [--no-signing] [--allow-unsigned LIST] [--autopilot ardupilot|px4]``.
+[--signing-key FILE] [--no-signing] [--allow-unsigned LIST] [--autopilot ardupilot|px4]
+[--param NAME=VALUE]...``.
 
 ``--autopilot px4`` flies the SITL's PX4 personality (``swerve sitl --autopilot px4``) with
-``swerve fly --autopilot px4`` (OFFBOARD setpoints); the default is ArduPlane.
+``swerve fly --autopilot px4`` (OFFBOARD setpoints); the default is ArduPlane. ``--param``
+sets a SITL parameter at start-up, by the autopilot's name (``swerve sitl --param``), e.g.
+``--param COM_OBL_RC_ACT=5`` for PX4's Hold on offboard loss.
 
 Flies a scenario end to end — ``swerve sitl`` and ``swerve fly`` as separate processes on
 free loopback ports (see :mod:`companion.demo.run`) — then scores the SITL's truth log
@@ -84,6 +87,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="ardupilot",
         help="the SITL's autopilot personality and the companion's rules: ArduPlane "
         "(default, GUIDED) or PX4 (OFFBOARD)",
+    )
+    parser.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a SITL parameter at start-up, the autopilot's name (repeatable; swerve sitl "
+        "--param), e.g. COM_OF_LOSS_T=2",
     )
 
 
@@ -168,6 +179,15 @@ def run(args: argparse.Namespace) -> int:
     if args.speedup <= 0:
         print("swerve demo: --speedup must be > 0", file=sys.stderr)
         return 2
+    for pair in args.param:
+        name, sep, value = pair.partition("=")
+        try:
+            float(value)
+        except ValueError:
+            sep = ""
+        if not (sep and name.strip()):
+            print(f"swerve demo: --param {pair!r}: expected NAME=VALUE (a number)", file=sys.stderr)
+            return 2
     from mission.scenario import ScenarioError
 
     try:
@@ -207,6 +227,7 @@ def run(args: argparse.Namespace) -> int:
         lockstep=args.lockstep,
         companion_kill=scenario.faults.companion_kill if scenario.faults is not None else None,
         autopilot=args.autopilot,
+        sitl_params=tuple(args.param),
     )
     # the flight is over: a further Ctrl-C must not cut the summary and report short
     signal.signal(signal.SIGINT, signal.SIG_IGN)

@@ -266,6 +266,7 @@ def fly_scenario(
     lockstep: bool = False,
     companion_kill=None,
     autopilot: str = "ardupilot",
+    sitl_params: tuple[str, ...] = (),
 ) -> FlightOutcome:
     """Fly ``scenario_ref`` with a SITL and a companion process; return how it ended.
 
@@ -277,7 +278,7 @@ def fly_scenario(
     ``companion_kill`` (a :class:`mission.scenario_types.CompanionKill`) kills the companion
     and restarts it (module docstring). ``autopilot`` ``"px4"`` flies ``swerve sitl
     --autopilot px4`` with ``swerve fly --autopilot px4`` (the ArduPlane commands are
-    unchanged otherwise).
+    unchanged otherwise). ``sitl_params`` (``NAME=VALUE``) go to the SITL as ``--param``.
     """
     paths.out_dir.mkdir(parents=True, exist_ok=True)
     port = free_udp_port()
@@ -319,6 +320,8 @@ def fly_scenario(
     if autopilot != "ardupilot":
         sitl_cmd += ["--autopilot", autopilot]
         fly_cmd += ["--autopilot", autopilot]
+    for param in sitl_params:
+        sitl_cmd += ["--param", param]
     if wall_limit_s is None:
         wall_limit_s = 30.0 + 2.0 * duration_s / max(speedup, 1e-3)
         if lockstep:  # as fast as the companion and the machine allow, up to the speedup

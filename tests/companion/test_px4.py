@@ -275,7 +275,7 @@ def test_offboard_stream_encodes_position_velocity_acceleration_and_the_type_mas
     assert msg.time_boot_ms == 42125 and (msg.target_system, msg.target_component) == (1, 1)
     assert msg.alt == pytest.approx(130.0)  # above home
     n, e, _ = geodetic_to_ned(msg.lat_int * 1e-7, msg.lon_int * 1e-7, ORIGIN.alt_amsl_m, ORIGIN)
-    lookahead = v * (0.5 / 10.0 + 0.05)  # 2 m of arc ahead
+    lookahead = v * (0.5 / 10.0 + 0.05 + 0.9)  # 20 m of arc ahead
     angle = math.pi / 2 + lookahead / radius
     assert (n, e) == pytest.approx((radius * math.cos(angle), radius * math.sin(angle)), abs=0.02)
     speed = math.hypot(msg.vx, msg.vy)

@@ -40,12 +40,13 @@ def scenario_with_faults(tmp_path: Path, builtin: str, faults_yaml: str) -> Path
     return path
 
 
-def demo(scenario: Path, out: Path, speedup: float = SPEEDUP) -> dict:
-    """Run ``swerve demo`` to the end (cleaned up by PID); its summary and process facts."""
+def demo(scenario: Path, out: Path, speedup: float = SPEEDUP, extra: tuple[str, ...] = ()) -> dict:
+    """Run ``swerve demo`` to the end (cleaned up by PID; ``extra``: more ``swerve demo``
+    arguments); its summary and process facts."""
     sc = load_scenario(scenario)
     wall_limit = 180.0 + 3.0 * sc.duration_s / speedup
     cmd = [sys.executable, "-m", "companion", "demo", str(scenario), "--out", str(out)]
-    cmd += ["--speedup", f"{speedup:g}", "--quiet"]
+    cmd += ["--speedup", f"{speedup:g}", "--quiet", *extra]
     proc = subprocess.Popen(
         cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True
     )

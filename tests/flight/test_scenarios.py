@@ -35,8 +35,9 @@ LOCKSTEP = os.environ.get("SWERVE_FLIGHT_LOCKSTEP", "1") != "0"  # repeatable at
 SCENARIOS = builtin_names()
 
 
-def _fly(name: str, out: Path) -> dict:
-    """Run one demo to the end; return its summary and process facts."""
+def _fly(name: str, out: Path, extra: tuple[str, ...] = ()) -> dict:
+    """Run one demo to the end (``extra``: more ``swerve demo`` arguments); return its summary
+    and process facts."""
     scenario = load_builtin(name)
     wall_limit = 120.0 + 3.0 * scenario.duration_s / SPEEDUP
     cmd = [
@@ -51,6 +52,7 @@ def _fly(name: str, out: Path) -> dict:
         f"{SPEEDUP:g}",
         "--quiet",
         *(["--lockstep"] if LOCKSTEP else []),
+        *extra,
     ]
     proc = subprocess.Popen(
         cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True
