@@ -146,10 +146,6 @@ class SetpointConfig:
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"SetpointConfig.{name} must be >= 0, got {value}")
 
-    def offboard_lookahead_s(self) -> float:
-        """The offboard setpoint's look-ahead in time (s): L = v times this (module
-        docstring)."""
-        return 0.5 / self.rate_hz + self.lookahead_latency_s + self.roll_response_s
         for name in (
             "rate_hz",
             "carrot_distance_m",
@@ -165,6 +161,11 @@ class SetpointConfig:
                 "SetpointConfig.turn_demand_fraction must be in (0, 1], got "
                 f"{self.turn_demand_fraction}"
             )
+
+    def offboard_lookahead_s(self) -> float:
+        """The offboard setpoint's look-ahead in time (s): L = v times this (module
+        docstring)."""
+        return 0.5 / self.rate_hz + self.lookahead_latency_s + self.roll_response_s
 
     def min_carrot_distance_m(self, speed_m_s: float) -> float:
         """Distance beyond which ArduPlane's L1 loiter stays in capture (module docstring)."""
