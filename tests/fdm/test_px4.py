@@ -320,6 +320,13 @@ def test_setpoint_frames_and_type_mask():
     assert pva.velocity_ne == (10.0, 5.0) and pva.accel_ne == (1.0, -2.0)
     force = setpoint_from_message(_setpoint_msg(mask=0x0C00 | 512, v=(10.0, 5.0)), ORIGIN, 0.0)
     assert force.accel_ne is None  # a force setpoint is not an acceleration
+    # PX4 uses a vector only when all three components are given: vz / az ignored -> unused
+    no_vz = setpoint_from_message(_setpoint_msg(mask=0x0C00 | 32, v=(10.0, 5.0)), ORIGIN, 0.0)
+    assert no_vz.velocity_ne is None and no_vz.accel_ne == (0.0, 0.0)
+    no_az = setpoint_from_message(_setpoint_msg(mask=0x0C00 | 256, v=(10.0, 5.0)), ORIGIN, 0.0)
+    assert no_az.velocity_ne == (10.0, 5.0) and no_az.accel_ne is None
+    no_z = setpoint_from_message(_setpoint_msg(mask=0x0C00 | 4, v=(10.0, 5.0)), ORIGIN, 0.0)
+    assert no_z.position_ne is None and no_z.altitude_m is None
     local = M.MAVLink_set_position_target_local_ned_message(
         0, 1, 1, M.MAV_FRAME_LOCAL_NED, 0x0FF8, 300.0, -200.0, -90.0, 0, 0, 0, 0, 0, 0, 0, 0
     )
@@ -403,3 +410,55 @@ def test_mission_convention_has_no_home_item():
     assert not ap.set_current(2)
     events = ap.drain_events()
     assert [e.seq for e in events if e.kind == "mission_current"] == [1]
+
+
+# ------------------------------------------------------------------ the SITL around it
+
+
+def test_px4_sitl_reboot_fault_comes_back_in_mission_with_a_fresh_offboard_stream():
+    from dataclasses import replace
+
+    from fdm.sim import Sitl
+    from mission.scenario import load_builtin
+    from mission.scenario_types import AutopilotReboot, FaultsSpec
+
+    base = load_builtin("empty-leg")
+    scenario = replace(base, faults=FaultsSpec(seed=1, autopilot_reboot=AutopilotReboot(4.0)))
+    sitl = Sitl(scenario, autopilot="px4")
+    ap = sitl.autopilot
+    handler = sitl.commands
+    for _ in range(25):  # a setpoint stream 0.0 .. 2.4 s, then OFFBOARD
+        _send(handler, _setpoint_msg(), sitl.state.t_s)
+        sitl.run_for(0.1)
+    assert _set_mode(handler, sitl.state.t_s, 6) == M.MAV_RESULT_ACCEPTED
+    sitl.run_for(0.5)
+    assert ap.mode_name == "OFFBOARD"
+    sitl.run_for(6.0)  # the reboot at 4 s and its silence
+    assert ap.mode_name == "MISSION" and ap.armed and ap.mission_total == len(base.mission) - 1
+    assert ap.heartbeat_fields()[2] == px4_custom_mode(PX4_MODES["MISSION"])
+    assert ap.offboard.last_s is None  # the stream is forgotten: PX4 needs it again
+    assert _set_mode(handler, sitl.state.t_s, 6) == M.MAV_RESULT_TEMPORARILY_REJECTED
+
+
+def test_a_finished_mission_loiters_at_its_last_waypoint_in_mission():
+    ap, handler, _ = _vehicle()
+    nav = Navigator(NavParams(bank_limit_rad=math.radians(45.0), loiter_radius_m=80.0))
+    n = e = 0.0
+    course, speed, t = 0.0, 23.0, 0.0
+    events = []
+    while t < 200.0:
+        st = _state(t, n, e, 120.0, course, speed)
+        roll = nav.fly(st, ap.update(st))
+        course += G * math.tan(roll) / speed * DT
+        n += speed * math.cos(course) * DT
+        e += speed * math.sin(course) * DT
+        t = round(t + DT, 6)
+        events.extend(ap.drain_events())
+    assert [ev.seq for ev in events if ev.kind == "item_reached"] == [0, 1]
+    assert "Mission finished, loitering" in [ev.text for ev in events if ev.kind == "statustext"]
+    assert ap.mode_name == "MISSION" and ap.mission_state == M.MISSION_STATE_COMPLETE
+    assert ap.mission_current_fields()[:3] == (1, 2, M.MISSION_STATE_COMPLETE)
+    demand = ap.update(_state(t, n, e, 120.0, course, speed))
+    assert isinstance(demand, Loiter) and demand.radius_m == 80.0
+    assert demand.center_ne == pytest.approx((800.0, 800.0), abs=0.5)
+    assert math.dist((n, e), (800.0, 800.0)) < 80.0 * 1.5
