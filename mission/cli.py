@@ -21,6 +21,11 @@ RADIO_STATUS,RADIO).
 (``.plan`` or ``.waypoints``, see :mod:`mission.files`); nothing is written unless every
 download succeeded. Progress goes to stderr ("uploading mission item 37/500").
 
+PX4 (the vehicle's HEARTBEAT says MAV_AUTOPILOT_PX4): its mission has no home item, while the
+files keep home at seq 0 (ArduPilot's form). ``upload`` sends the file's mission without its
+seq 0; ``download`` asks for HOME_POSITION and writes it as the file's seq 0 (both say so on
+stderr). Fence and rally are the same for both.
+
 Exit codes: 0 done; 1 the vehicle did not answer (no heartbeat, transfer timeout) or rejected
 the transfer (the MAV_MISSION_* result is named); 2 bad usage or a bad file (the file error
 message names file, line or JSON path, and reason; a bad key file names the file and reason).
@@ -138,10 +143,11 @@ def signing_from_args(args: argparse.Namespace):
     return Signing(load_key(args.signing_key), clock=time.time, allow_unsigned=allow)
 
 
-def connect_vehicle(args: argparse.Namespace, signing, err):
+def connect_vehicle(args: argparse.Namespace, signing, err, heartbeats: list | None = None):
     """Open ``--connect`` (signed with ``signing``) and wait for the vehicle's HEARTBEAT:
     ``(conn, sysid, compid)``, or the exit code after ``err`` said why — 2 when the URL does not
-    open, 1 when no vehicle answered (the connection is then closed)."""
+    open, 1 when no vehicle answered (the connection is then closed). The HEARTBEAT goes to
+    ``heartbeats`` when given."""
     from mission.transfer import MissionTransferError
     from mission.transfer.driver import open_connection, wait_vehicle_heartbeat
 
@@ -153,7 +159,9 @@ def connect_vehicle(args: argparse.Namespace, signing, err):
         err(f"cannot open --connect {args.connect!r}: {exc}")
         return 2
     try:
-        sysid, compid = wait_vehicle_heartbeat(conn, args.timeout, args.sysid)
+        sysid, compid = wait_vehicle_heartbeat(
+            conn, args.timeout, args.sysid, heartbeats=heartbeats
+        )
     except MissionTransferError as exc:
         err(f"{exc} on {args.connect}")
         conn.close()
@@ -220,6 +228,29 @@ def run(args: argparse.Namespace) -> int:
         return 2
 
 
+def without_home(mission):
+    """A mission file's :class:`mission.items.Mission` (seq 0 = home, ArduPilot's form) as
+    PX4 keeps it: without seq 0, renumbered from 0."""
+    from dataclasses import replace
+
+    from mission.items import Mission
+
+    items = tuple(replace(item, seq=i) for i, item in enumerate(mission.items[1:]))
+    return Mission(items, mission.mission_type)
+
+
+def with_home(mission, home):
+    """A PX4 mission (no home item) in a mission file's form: ``home`` (a
+    :class:`mission.items.MissionItem`) at seq 0, the items renumbered from 1."""
+    from dataclasses import replace
+
+    from mission.items import Mission
+
+    items = (replace(home, seq=0),)
+    items += tuple(replace(item, seq=i + 1) for i, item in enumerate(mission.items))
+    return Mission(items, mission.mission_type)
+
+
 def _parts_of(plan: object, kinds: list[str]) -> list[tuple[str, object]]:
     """(kind, Mission) for every non-empty part of ``plan`` among ``kinds``."""
     from mission.geofence import fence_to_mission, rally_to_mission
@@ -235,6 +266,7 @@ def _parts_of(plan: object, kinds: list[str]) -> list[tuple[str, object]]:
 
 
 def _talk(args: argparse.Namespace, plan: object) -> int:
+    from mission.conventions import autopilot_name
     from mission.transfer import MissionTransferError
     from mission.transfer.driver import MissionTransfer
 
@@ -248,10 +280,12 @@ def _talk(args: argparse.Namespace, plan: object) -> int:
     except ValueError as exc:
         _err(str(exc))
         return 2
-    opened = connect_vehicle(args, signing, _err)
+    heartbeats: list = []
+    opened = connect_vehicle(args, signing, _err, heartbeats)
     if isinstance(opened, int):
         return opened
     conn, sysid, compid = opened
+    px4 = bool(heartbeats) and autopilot_name(heartbeats[-1].autopilot) == "px4"
     try:
         if args.compid is not None:
             compid = args.compid
@@ -259,6 +293,13 @@ def _talk(args: argparse.Namespace, plan: object) -> int:
         try:
             if args.mission_command == "upload":
                 for kind, mission in parts:
+                    if kind == "mission" and px4:
+                        mission = without_home(mission)
+                        print(
+                            "PX4 keeps no home item: uploading the mission without the "
+                            "file's seq 0 (home)",
+                            file=sys.stderr,
+                        )
                     transfer.progress = _Progress(kind)
                     transfer.upload(mission)
                     print(f"uploaded {kind}: {len(mission)} items", file=sys.stderr)
@@ -268,6 +309,16 @@ def _talk(args: argparse.Namespace, plan: object) -> int:
                     transfer.progress = _Progress(kind)
                     got[kind] = transfer.download(_TYPES[kind])
                     print(f"downloaded {kind}: {len(got[kind])} items", file=sys.stderr)
+                    if kind == "mission" and px4:
+                        from mission.files import home_item
+                        from mission.transfer.driver import request_home
+
+                        home = request_home(conn, sysid, compid, timeout_s=args.timeout)
+                        got[kind] = with_home(got[kind], home_item(*home))
+                        print(
+                            "PX4 mission (no home item): HOME_POSITION written as the file's seq 0",
+                            file=sys.stderr,
+                        )
                 _write(args.file, got)
             else:
                 for kind in kinds:

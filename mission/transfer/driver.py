@@ -43,8 +43,10 @@ __all__ = [
     "use_mavlink2",
     "use_signing",
     "wait_vehicle_heartbeat",
+    "request_home",
     "send_gcs_heartbeat",
     "NoHeartbeat",
+    "NoHome",
 ]
 
 #: ``progress(operation, done, total)``, called when the count of transferred items changes.
@@ -62,6 +64,10 @@ _GCS_TYPES = frozenset(
 
 class NoHeartbeat(MissionTransferError):
     """No vehicle HEARTBEAT within the timeout."""
+
+
+class NoHome(MissionTransferError):
+    """No HOME_POSITION from the vehicle within the timeout."""
 
 
 def use_mavlink2(connection: object) -> None:
@@ -138,11 +144,13 @@ def wait_vehicle_heartbeat(
     system_id: int | None = None,
     clock: Callable[[], float] = time.monotonic,
     gcs_heartbeat_s: float = 0.5,
+    heartbeats: list | None = None,
 ) -> tuple[int, int]:
     """Wait for a vehicle HEARTBEAT (not a GCS / companion / gimbal); return (sysid, compid).
 
     Sends our own GCS HEARTBEAT every ``gcs_heartbeat_s`` meanwhile, so a vehicle that only
-    answers known peers (UDP ``udpout:`` towards it) learns our address.
+    answers known peers (UDP ``udpout:`` towards it) learns our address. The HEARTBEAT itself
+    is appended to ``heartbeats`` when given (its ``autopilot`` says ArduPilot or PX4).
     """
     deadline = clock() + timeout_s
     next_beat = clock()
@@ -160,7 +168,49 @@ def wait_vehicle_heartbeat(
             continue
         if system_id is not None and msg.get_srcSystem() != system_id:
             continue
+        if heartbeats is not None:
+            heartbeats.append(msg)
         return msg.get_srcSystem(), msg.get_srcComponent()
+
+
+def request_home(
+    connection: object,
+    target_system: int,
+    target_component: int,
+    timeout_s: float = 5.0,
+    clock: Callable[[], float] = time.monotonic,
+    ask_s: float = 1.0,
+) -> tuple[float, float, float]:
+    """The vehicle's HOME_POSITION as (lat deg, lon deg, alt m AMSL), asked for with
+    MAV_CMD_REQUEST_MESSAGE every ``ask_s``; :class:`NoHome` after ``timeout_s``. (PX4 keeps
+    home only there: its mission has no home item.)"""
+    deadline = clock() + timeout_s
+    next_ask = clock()
+    while True:
+        now = clock()
+        if now >= next_ask:
+            connection.mav.send(
+                mavlink.MAVLink_command_long_message(
+                    target_system,
+                    target_component,
+                    mavlink.MAV_CMD_REQUEST_MESSAGE,
+                    0,
+                    mavlink.MAVLINK_MSG_ID_HOME_POSITION,
+                    0,
+                    0,
+                    0,
+                    0,
+                    0,
+                    0,
+                )  # fmt: skip
+            )
+            next_ask = now + ask_s
+        if now >= deadline:
+            raise NoHome(f"no HOME_POSITION from system {target_system} within {timeout_s:g} s")
+        wait = max(0.0, min(deadline, next_ask) - now)
+        msg = connection.recv_match(type="HOME_POSITION", blocking=True, timeout=wait)
+        if msg is not None and msg.get_srcSystem() == target_system:
+            return msg.latitude * 1e-7, msg.longitude * 1e-7, msg.altitude * 1e-3
 
 
 class MissionTransfer:
