@@ -453,3 +453,39 @@ def test_px4_integer_parameters_are_read_bytewise():
         b"COM_OF_LOSS_T", 2.5, mavlink.MAV_PARAM_TYPE_REAL32, 20, 4
     )
     assert decode_param_value(real, bytewise=True).value == 2.5
+
+
+# -- the command line ------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "extra, says",
+    [
+        (
+            ["--autopilot", "px4", "--setpoint", "reposition"],
+            "--setpoint reposition is not for px4",
+        ),
+        (["--autopilot", "ardupilot", "--setpoint", "offboard"], "is not for ardupilot"),
+        (["--autopilot", "px4", "--setpoint-rate", "1"], "must be > 2 Hz"),
+    ],
+)
+def test_fly_refuses_setpoints_the_autopilot_is_not_flown_with_before_connecting(
+    tmp_path, capsys, extra, says
+):
+    from companion.cli import main
+    from companion.demo.run import free_udp_port
+
+    port = free_udp_port()
+    argv = ["fly", "--connect", f"udpin:127.0.0.1:{port}", "--heartbeat-timeout", "0.5"]
+    argv += ["--log-dir", str(tmp_path), *extra]
+    assert main(argv) == 2
+    assert says in capsys.readouterr().err
+
+
+def test_fly_and_demo_help_name_the_autopilot_option(capsys):
+    from companion.cli import main
+
+    for command in ("fly", "demo"):
+        with pytest.raises(SystemExit) as exc:
+            main([command, "--help"])
+        assert exc.value.code == 0
+        out = capsys.readouterr().out
+        assert "--autopilot" in out and "px4" in out
