@@ -118,6 +118,11 @@ class VehicleMode:
         )
 
     @property
+    def in_failsafe(self) -> bool:
+        """PX4 reports a failsafe in progress as system_status MAV_STATE_CRITICAL."""
+        return self.autopilot == "px4" and self.system_status == mavlink.MAV_STATE_CRITICAL
+
+    @property
     def is_command_mode(self) -> bool:
         """The mode the companion commands in: GUIDED on ArduPlane, OFFBOARD on PX4."""
         return self.is_offboard if self.autopilot == "px4" else self.is_guided

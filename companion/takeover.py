@@ -39,6 +39,13 @@ for its offboard-loss failsafe when they stop. So, unlike ArduPlane, setpoints a
 - HANDING_BACK: keep streaming while the vehicle is still in OFFBOARD, so that the hand-back
   mode, not the offboard-loss failsafe, follows OFFBOARD.
 - SUSPENDED and DONE: silent (rule 3: stop at once).
+- A failsafe is no pilot's choice: leaving OFFBOARD while the HEARTBEAT reports a failsafe
+  (PX4: system_status CRITICAL, e.g. its offboard-loss failsafe after a link outage longer
+  than COM_OF_LOSS_T) makes an ACTIVE companion WAITING again, not SUSPENDED: it streams
+  (PX4 goes back to OFFBOARD by itself once fresh setpoints clear the failsafe, as the user's
+  intended mode is still OFFBOARD) and with ``takeover`` asks for OFFBOARD after the stream's
+  second. If a pilot/GCS then selects another mode (no failsafe reported), it is SUSPENDED
+  (rule 3).
 """
 
 from __future__ import annotations
@@ -189,6 +196,7 @@ class Takeover:
         self._last_request_s = -math.inf
         self._requests = 0
         self.stream_since_s: float | None = None  # PX4: the running stream's start
+        self._after_failsafe = False  # PX4: WAITING because a failsafe left OFFBOARD
 
     def _to(self, phase: Phase, now_s: float, why: str) -> None:
         if phase is not self.phase:
@@ -201,12 +209,22 @@ class Takeover:
     def target_mode(self) -> int:
         return self.rules.on_complete[self.config.on_complete]
 
-    def observe_mode(self, custom_mode: int, now_s: float) -> None:
-        """The autopilot's current mode (HEARTBEAT.custom_mode) from a HEARTBEAT."""
+    def observe_mode(self, custom_mode: int, now_s: float, failsafe: bool = False) -> None:
+        """The autopilot's current mode (HEARTBEAT.custom_mode) from a HEARTBEAT; ``failsafe``:
+        the HEARTBEAT reports a failsafe (used by the PX4 rules only)."""
         self.mode = self.rules.normalize(custom_mode)
         guided = self.mode == self.rules.command_mode
+        px4 = self.rules.stream_before_switch_s is not None
+        failsafe = failsafe and px4
         if self.phase in (Phase.WAITING, Phase.SUSPENDED) and guided:
-            self._to(Phase.ACTIVE, now_s, "GUIDED")
+            self._after_failsafe = False
+            self._to(Phase.ACTIVE, now_s, "GUIDED" if not px4 else self.rules.name(self.mode))
+        elif self.phase is Phase.ACTIVE and not guided and failsafe:
+            self._to(Phase.WAITING, now_s, f"failsafe: {self._mode_text()}")
+            self._after_failsafe = True
+        elif self.phase is Phase.WAITING and self._after_failsafe and not guided and not failsafe:
+            self._after_failsafe = False
+            self._to(Phase.SUSPENDED, now_s, f"mode changed to {self._mode_text()}")
         elif self.phase is Phase.ACTIVE and not guided:
             self._to(Phase.SUSPENDED, now_s, f"mode changed to {self._mode_text()}")
         elif self.phase is Phase.HANDING_BACK and not guided:
@@ -230,6 +248,7 @@ class Takeover:
             and bool(self.transitions)
             and self.transitions[-1][0] >= before_s - 1e-6
         )
+        self._after_failsafe = False
         if self.phase is Phase.ACTIVE or rebooted_away:
             # the mode known now may be from before the reboot: the next HEARTBEAT decides
             self.mode = None

@@ -245,7 +245,7 @@ class Runner:
         """Observe ``value``; True when it is a new state (the loops are due)."""
         if isinstance(value, VehicleMode):
             self.mode_name = value.name
-            self.takeover.observe_mode(value.custom_mode, _or_zero(value.time_s))
+            self.takeover.observe_mode(value.custom_mode, _or_zero(value.time_s), value.in_failsafe)
         elif isinstance(value, TrafficReport):
             if value.origin is None or value.time_s is None:
                 self.counters["adsb_before_origin"] += 1

@@ -489,3 +489,41 @@ def test_fly_and_demo_help_name_the_autopilot_option(capsys):
         assert exc.value.code == 0
         out = capsys.readouterr().out
         assert "--autopilot" in out and "px4" in out
+
+
+# -- a failsafe is no pilot's choice -----------------------------------------------------------
+def test_px4_offboard_loss_failsafe_makes_an_active_companion_stream_again():
+    tk = Takeover(TakeoverConfig(takeover=True), PX4_RULES)
+    tk.observe_mode(OFFBOARD, 0.0)
+    assert tk.step(0.0).command
+    tk.observe_mode(RTL, 5.0, failsafe=True)  # e.g. a link outage longer than COM_OF_LOSS_T
+    assert tk.phase is Phase.WAITING and tk.transitions[-1][2] == "failsafe: RTL"
+    steps = run_steps(tk, 5.0, 7.0)
+    assert all(d.command for _, d in steps)  # the stream resumes at once
+    asked = [t for t, d in steps if d.request_mode is not None]
+    assert asked[0] == pytest.approx(6.1)  # and OFFBOARD is asked for after its second
+    tk.observe_mode(OFFBOARD, 7.1)
+    assert tk.phase is Phase.ACTIVE
+
+
+def test_px4_a_pilot_taking_over_from_the_failsafe_suspends_the_companion():
+    tk = Takeover(TakeoverConfig(takeover=True), PX4_RULES)
+    tk.observe_mode(OFFBOARD, 0.0)
+    tk.observe_mode(RTL, 5.0, failsafe=True)
+    tk.observe_mode(RTL, 5.25, failsafe=True)  # still in the failsafe: still waiting
+    assert tk.phase is Phase.WAITING
+    tk.observe_mode(HOLD, 6.0)  # a GCS selects HOLD: no failsafe reported any more
+    assert tk.phase is Phase.SUSPENDED
+    for _, d in run_steps(tk, 6.0, 9.0):
+        assert not d.command and d.request_mode is None
+
+
+def test_px4_failsafe_heartbeat_decodes_and_ardupilot_ignores_the_flag():
+    hb = px4_heartbeat(RTL)
+    hb.system_status = mavlink.MAV_STATE_CRITICAL
+    assert decode_heartbeat(hb).in_failsafe
+    assert not decode_heartbeat(px4_heartbeat(RTL)).in_failsafe
+    tk = Takeover(TakeoverConfig(takeover=True))  # ArduPlane: every change away suspends
+    tk.observe_mode(15, 0.0)
+    tk.observe_mode(11, 1.0, failsafe=True)
+    assert tk.phase is Phase.SUSPENDED

@@ -207,3 +207,30 @@ def test_companion_killed_in_offboard_px4_holds_when_configured(tmp_path):
         max_distance_from_failsafe_point_m=round(float(far)),
         last_setpoint_ne=(round(float(n)), round(float(e))),
     )
+
+
+def test_link_blackout_px4_failsafe_then_the_companion_streams_and_offboard_returns(tmp_path):
+    # head-on, CPA at ~65 s: a 3 s blackout from 40 s, longer than COM_OF_LOSS_T (1 s), so
+    # PX4's offboard-loss failsafe engages (Return); the failsafe is no pilot's choice: the
+    # companion streams again when the link is back and PX4 returns to OFFBOARD
+    faults = "  link:\n    blackouts: [{start_s: 40, duration_s: 3}]\n"
+    path = scenario_with_faults(tmp_path, "head-on", faults)
+    result = demo(path, tmp_path / "out", extra=("--autopilot", "px4"))
+    s = result["summary"]
+    assert s is not None, result["context"]
+    log = read_truth_log(result["out"] / "truth.jsonl")
+    changes = mode_changes(log)
+    during = [(t, m) for t, m in changes if 40.0 <= t <= 50.0]
+    assert [m for _, m in during] == ["RTL", "OFFBOARD"], changes
+    t_failsafe, t_back = during[0][0], during[1][0]
+    assert 40.5 <= t_failsafe <= 41.5, changes  # COM_OF_LOSS_T after the last setpoint
+    assert 43.0 <= t_back <= 45.0, changes  # soon after the link returned at 43 s
+    assert s["mission_complete"] and s["losses_of_separation"] == 0, result["context"]
+    assert s["min_separation_m"] >= s["safe_radius_m"]
+    assert result["rc"] == 0, result["context"]
+    figures(
+        "px4 link blackout 3 s at 40 s head-on",
+        s,
+        failsafe_at_s=t_failsafe,
+        offboard_again_at_s=t_back,
+    )
