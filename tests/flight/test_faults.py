@@ -38,10 +38,11 @@ def scenario_with_faults(tmp_path: Path, builtin: str, faults_yaml: str) -> Path
     return path
 
 
-def demo(scenario: Path, out: Path, speedup: float = SPEEDUP) -> dict:
-    """Run ``swerve demo`` to the end (cleaned up by PID); its summary and process facts."""
+def demo(scenario: Path, out: Path, speedup: float = SPEEDUP, extra: tuple[str, ...] = ()) -> dict:
+    """Run ``swerve demo`` to the end (cleaned up by PID; ``extra``: more ``swerve demo``
+    arguments); its summary and process facts."""
     wall_limit = 180.0 + 3.0 * load_scenario(scenario).duration_s / speedup
-    r = run_demo(scenario, out, speedup=speedup, wall_limit_s=wall_limit)
+    r = run_demo(scenario, out, speedup=speedup, wall_limit_s=wall_limit, extra_args=extra)
     return {"rc": r.rc, "summary": r.summary, "out": r.out, "context": r.context}
 
 

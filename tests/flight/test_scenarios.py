@@ -36,15 +36,16 @@ LOCKSTEP = os.environ.get("SWERVE_FLIGHT_LOCKSTEP", "1") != "0"  # repeatable at
 SCENARIOS = builtin_names()
 
 
-def _fly(name: str, out: Path) -> dict:
-    """Run one demo to the end; return its summary and process facts."""
+def _fly(name: str, out: Path, extra: tuple[str, ...] = ()) -> dict:
+    """Run one demo to the end (``extra``: more ``swerve demo`` arguments); return its summary
+    and process facts."""
     wall_limit = 120.0 + 3.0 * load_builtin(name).duration_s / SPEEDUP
     r = run_demo(
         name,
         out,
         speedup=SPEEDUP,
         wall_limit_s=wall_limit,
-        extra_args=("--lockstep",) if LOCKSTEP else (),
+        extra_args=(*(("--lockstep",) if LOCKSTEP else ()), *extra),
     )
     return {"returncode": r.rc, "output": r.output, "summary": r.summary, "out": r.out}
 
