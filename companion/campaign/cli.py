@@ -4,8 +4,10 @@
 --backend local|ray [--address ADDR] --out DIR [--resume] [--scenarios PATH...]`` draws N
 encounters from the model (default: the shipped ``mission/encounter_models/default.yaml``),
 or takes the given scenario files, flies each with each arm and appends one row per
-(encounter, arm) to ``DIR/rows.jsonl``; ``report DIR`` writes ``DIR/report.md``,
-``DIR/report.png`` and ``DIR/metrics.json``.
+(encounter, arm) to ``DIR/rows.jsonl``; ``report DIR [--against OTHER]`` writes
+``DIR/report.md``, ``DIR/report.png`` and ``DIR/metrics.json`` (with ``--against``, how the
+outcomes agree encounter by encounter with campaign OTHER on the same encounters, e.g. the
+SITL vs the kinematic loop).
 
 Exit codes: 0 done; 1 interrupted (the rows written so far are valid; ``--resume`` goes on);
 2 bad usage or input (a model or scenario file with an error, named with its field).
@@ -63,6 +65,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     rep.add_argument("--boot", type=int, default=2000, help="bootstrap resamples (default 2000)")
     rep.add_argument("--boot-seed", type=int, default=0)
+    rep.add_argument(
+        "--against",
+        type=Path,
+        metavar="OTHER",
+        help="another campaign dir on the same encounters (e.g. kinematic beside sitl): "
+        "report how often the two agree",
+    )
 
 
 def _err(msg: str) -> int:
@@ -142,7 +151,7 @@ def _report(args: argparse.Namespace) -> int:
         seed=args.boot_seed,
     )
     try:
-        write_report(args.dir, cfg)
+        write_report(args.dir, cfg, against=args.against)
     except (FileNotFoundError, ValueError) as exc:
         return _err(str(exc))
     print(f"swerve campaign: wrote {args.dir}/report.md and {args.dir}/report.png", file=sys.stderr)

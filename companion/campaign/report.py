@@ -11,7 +11,9 @@ Input: a campaign directory (``campaign.json``, ``rows.jsonl``) and a
 - ``report.png``: the LoS rate per arm with its interval, the distribution (empirical CDF) of
   the closest approach per arm, and the closest approach of each encounter unmitigated vs
   mitigated (the designed nominal miss when no ``unmitigated`` arm was flown);
-- ``metrics.json``: the table as numbers.
+- ``metrics.json``: the table as numbers;
+- with ``against`` (``--against OTHER``): how this campaign's outcomes agree, encounter by
+  encounter, with another campaign's on the same encounters (the SITL vs the kinematic loop).
 Stateless apart from the files it writes.
 """
 
@@ -21,6 +23,7 @@ import json
 import shlex
 from pathlib import Path
 
+from companion.campaign.agreement import compare, markdown
 from companion.campaign.metrics import MetricsConfig, summarise
 from companion.campaign.rows import RowFile
 
@@ -151,7 +154,8 @@ def _plot(path: Path, rows: list[dict], summary: list[dict], arms: list[str], cf
     ax[2].set_xlabel(xlabel)
     ax[2].set_ylabel("mitigated closest approach (m)")
     ax[2].set_title("per encounter: unmitigated vs mitigated")
-    ax[2].legend(fontsize=8)
+    if ax[2].get_legend_handles_labels()[0]:
+        ax[2].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -168,8 +172,13 @@ def _finite(obj):
     return obj
 
 
-def write_report(out_dir: str | Path, cfg: MetricsConfig | None = None) -> dict:
-    """Write the three files; return the parsed figures (``metrics.json``'s content)."""
+def write_report(
+    out_dir: str | Path, cfg: MetricsConfig | None = None, against: str | Path | None = None
+) -> dict:
+    """Write the three files; return the parsed figures (``metrics.json``'s content).
+    ``against``: another campaign directory flown on the same encounters (e.g. the kinematic
+    sim beside a SITL campaign): the report gains its agreement section
+    (:mod:`companion.campaign.agreement`) and ``metrics.json`` its ``agreement`` key."""
     out_dir = Path(out_dir)
     cfg = cfg or MetricsConfig()
     meta_path = out_dir / "campaign.json"
@@ -226,11 +235,20 @@ def write_report(out_dir: str | Path, cfg: MetricsConfig | None = None) -> dict:
             + " | ".join(seps)
             + f" | `{replay_command(out_dir, r)}` |"
         )
+    agreement = None
+    if against is not None:
+        other_rows = RowFile(Path(against) / "rows.jsonl").read()
+        if not other_rows:
+            raise FileNotFoundError(f"{against}/rows.jsonl: no rows to compare with")
+        agreement = compare(rows, other_rows, arms)
+        md += ["", *markdown(agreement, ", ".join(sims), str(against))]
     if errors:
         md += ["", "## Errors", ""]
         md += [f"- {r['encounter']} / {r['arm']}: {r['error']}" for r in errors[:20]]
     (out_dir / "report.md").write_text("\n".join(md) + "\n", encoding="utf-8")
     _plot(out_dir / "report.png", rows, summary, arms, cfg, r_safe)
     figures = {"config": cfg.__dict__, "campaign": meta, "summary": summary}
+    if agreement is not None:
+        figures["agreement"] = {"against": str(against), "arms": agreement}
     (out_dir / "metrics.json").write_text(json.dumps(_finite(figures), indent=2) + "\n")
     return figures
