@@ -2,7 +2,8 @@
 
 Input: the jobs (their scenario files are already in the campaign directory), the number of
 flights at once, a speedup. Each job runs ``swerve demo <encounter file> --out
-DIR/sitl/<id>/<arm> --speedup N --quiet`` (``--no-vo`` for the ``no-vo`` arm) in its own
+DIR/sitl/<id>/<arm> --speedup N --lockstep --quiet`` (``--no-vo`` for the ``no-vo`` arm;
+lockstep, so a row is the same at any load and number of flights at once) in its own
 session — the demo starts the SITL and the companion on free loopback ports and stops them
 by PID — and its row is built from the demo's ``summary.json`` (``mission.scoring.score`` of
 the SITL's truth log, replan latencies from the planner log) and the truth log's track
@@ -47,6 +48,7 @@ def demo_command(scenario_file: Path, out: Path, arm: str, speedup: float) -> li
         str(out),
         "--speedup",
         f"{speedup:g}",
+        "--lockstep",
         "--quiet",
     ]
     if arm == "no-vo":
