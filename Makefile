@@ -1,6 +1,6 @@
 # Two commands do all the set-up: `make demo` and `make test`. `make check` is the quick tier
 # for the inner loop: lint and every test but the `flight` and `slow` ones (under 2 minutes);
-# `make test` is the whole suite, as CI runs it.
+# `make test` is the whole suite, as CI runs it (it lists its 25 slowest tests at the end).
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -22,7 +22,7 @@ demo: $(STAMP)
 	$(BIN)/swerve demo --out demo-out
 
 test: $(STAMP) lint
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q --durations=25
 
 check: $(STAMP) lint
 	$(BIN)/python -m pytest -q -m "not flight and not slow"
