@@ -4,26 +4,19 @@ right MAV_RESULT / MAV_MISSION error, counted, and the aircraft flies on."""
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import random
 import re
 import socket
 import struct
 import time
-from pathlib import Path
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as M
 
 from fdm.endpoint import MavlinkFramer
 from mission.transfer.driver import open_connection
-
-_spec = importlib.util.spec_from_file_location(
-    "sitl_proc", Path(__file__).with_name("sitl_proc.py")
-)
-sitl_proc = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(sitl_proc)
+from tests.fdm import sitl_proc
 
 pytestmark = pytest.mark.flight
 NAN = float("nan")

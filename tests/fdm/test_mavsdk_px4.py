@@ -17,9 +17,7 @@ vehicle time before the switch, so the test waits for it before Offboard.start.
 from __future__ import annotations
 
 import asyncio
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -39,12 +37,7 @@ from mavsdk.plugins.telemetry import FlightMode  # noqa: E402
 from mission.frames import geodetic_to_ned, ned_to_geodetic  # noqa: E402
 from mission.scenario import load_builtin  # noqa: E402
 from mission.truth import read_truth_log  # noqa: E402
-
-_spec = importlib.util.spec_from_file_location(
-    "sitl_proc", Path(__file__).with_name("sitl_proc.py")
-)
-sitl_proc = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(sitl_proc)
+from tests.fdm import sitl_proc  # noqa: E402
 
 pytestmark = pytest.mark.flight
 

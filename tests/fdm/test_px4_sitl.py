@@ -11,12 +11,10 @@ parameters are read and written with PX4's bytewise int encoding.
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import socket
 import struct
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,12 +24,7 @@ from mission.conventions import PX4_MODES, px4_mode_name
 from mission.frames import ned_to_geodetic
 from mission.scenario import load_builtin
 from mission.truth import read_truth_log
-
-_spec = importlib.util.spec_from_file_location(
-    "sitl_proc", Path(__file__).with_name("sitl_proc.py")
-)
-sitl_proc = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(sitl_proc)
+from tests.fdm import sitl_proc
 
 pytestmark = pytest.mark.flight
 

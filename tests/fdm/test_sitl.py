@@ -3,7 +3,6 @@ the runner's pacing and truth log in-process with an injected clock."""
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import signal
 import subprocess
@@ -19,12 +18,7 @@ from mission.frames import geodetic_to_ned
 from mission.scenario import load_builtin
 from mission.transfer.driver import MissionTransfer, open_connection, send_gcs_heartbeat
 from mission.truth import read_truth_log
-
-_spec = importlib.util.spec_from_file_location(
-    "sitl_proc", Path(__file__).with_name("sitl_proc.py")
-)
-sitl_proc = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(sitl_proc)
+from tests.fdm import sitl_proc
 
 pytestmark = pytest.mark.flight
 

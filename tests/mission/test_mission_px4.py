@@ -5,21 +5,13 @@ seq 0, so what comes back is what was meant."""
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import pytest
 
 from companion.cli import main
 from mission.files import read_mission_file
 from mission.frames import geodetic_to_ned
 from mission.scenario import load_builtin
-
-_spec = importlib.util.spec_from_file_location(
-    "sitl_proc", Path(__file__).parents[1] / "fdm" / "sitl_proc.py"
-)
-sitl_proc = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(sitl_proc)
+from tests.fdm import sitl_proc
 
 pytestmark = pytest.mark.flight
 

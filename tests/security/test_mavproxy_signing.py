@@ -11,21 +11,16 @@ import selectors
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
 from mission.truth import read_truth_log
+from tests.fdm import sitl_proc
 from tests.security.support import write_key
 
 if importlib.util.find_spec("MAVProxy") is None:
     pytest.skip("MAVProxy is not installed (pip install MAVProxy)", allow_module_level=True)
 
-_spec = importlib.util.spec_from_file_location(
-    "sitl_proc", Path(__file__).parents[1] / "fdm" / "sitl_proc.py"
-)
-sitl_proc = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(sitl_proc)
 
 pytestmark = pytest.mark.flight
 

@@ -5,8 +5,6 @@ and its commands are obeyed; the SITL's other endpoint still refuses unsigned co
 from __future__ import annotations
 
 import asyncio
-import importlib.util
-from pathlib import Path
 
 import pytest
 
@@ -19,11 +17,7 @@ from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync  # noqa: E402
 from mavsdk.plugins.telemetry import FlightMode  # noqa: E402
 
-_spec = importlib.util.spec_from_file_location(
-    "sitl_proc", Path(__file__).parents[1] / "fdm" / "sitl_proc.py"
-)
-sitl_proc = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(sitl_proc)
+from tests.fdm import sitl_proc  # noqa: E402
 
 pytestmark = pytest.mark.flight
 

@@ -4,22 +4,15 @@ from then on, signed ones obeyed) and ``remove`` switches signing off again."""
 
 from __future__ import annotations
 
-import importlib.util
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as M
 
 from mission.signing import load_key
+from tests.fdm import sitl_proc
 from tests.security.support import Peer, acks, mode_command, write_key
-
-_spec = importlib.util.spec_from_file_location(
-    "sitl_proc", Path(__file__).parents[1] / "fdm" / "sitl_proc.py"
-)
-sitl_proc = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(sitl_proc)
 
 pytestmark = pytest.mark.flight
 
