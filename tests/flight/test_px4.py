@@ -11,10 +11,6 @@ README's PX4 rows.
 
 from __future__ import annotations
 
-import sys
-import time
-from concurrent.futures import ThreadPoolExecutor
-
 import numpy as np
 import pytest
 
@@ -23,7 +19,7 @@ from mission.frames import geodetic_to_ned
 from mission.scenario import load_builtin, load_scenario
 from mission.truth import read_truth_log
 from tests.flight.test_faults import demo, figures, scenario_with_faults
-from tests.flight.test_scenarios import PARALLEL, _fly
+from tests.flight.test_scenarios import fly_all
 
 pytestmark = pytest.mark.flight
 
@@ -32,26 +28,9 @@ PX4_FLIGHTS = ("head-on", "crossing-90", "crowded")
 
 @pytest.fixture(scope="module")
 def px4_flights(tmp_path_factory):
-    base = tmp_path_factory.mktemp("px4")
-    t0 = time.monotonic()
-    with ThreadPoolExecutor(max_workers=PARALLEL) as pool:
-        futures = {
-            name: pool.submit(_fly, name, base / name, ("--autopilot", "px4"))
-            for name in PX4_FLIGHTS
-        }
-        results = {name: f.result() for name, f in futures.items()}
-    sys.stderr.write(f"\nflew {len(PX4_FLIGHTS)} PX4 scenarios in {time.monotonic() - t0:.0f} s\n")
-    for name, result in results.items():
-        sm = result["summary"] or {}
-        kappa_max = 1.0 / load_builtin(name).aircraft.min_turn_radius_m
-        sys.stderr.write(
-            f"FIGURES px4 {name}: rc={result['returncode']} complete={sm.get('mission_complete')}"
-            f" min_sep={sm.get('min_separation_m')} LoS={sm.get('losses_of_separation')} "
-            f"NFZ={sm.get('nfz_incursions')} length={sm.get('flown_length_m')} "
-            f"replan_p50/p99={sm.get('replan_ms_p50')}/{sm.get('replan_ms_p99')} "
-            f"kappa/kmax={(sm.get('max_flown_curvature_per_m') or 0.0) / kappa_max:.3f}\n"
-        )
-    return results
+    return fly_all(
+        PX4_FLIGHTS, tmp_path_factory.mktemp("px4"), ("--autopilot", "px4"), label="px4 "
+    )
 
 
 @pytest.mark.parametrize("name", PX4_FLIGHTS)

@@ -50,24 +50,31 @@ def _fly(name: str, out: Path, extra: tuple[str, ...] = ()) -> dict:
     return {"returncode": r.rc, "output": r.output, "summary": r.summary, "out": r.out}
 
 
-@pytest.fixture(scope="module")
-def flights(tmp_path_factory):
-    base = tmp_path_factory.mktemp("flights")
+def fly_all(names, base: Path, extra: tuple[str, ...] = (), label: str = "") -> dict:
+    """Fly the built-ins ``names`` (``PARALLEL`` at a time, ``extra`` demo arguments) into
+    ``base/<name>``; print each one's FIGURES line; return their results by name."""
     t0 = time.monotonic()
     with ThreadPoolExecutor(max_workers=PARALLEL) as pool:
-        futures = {name: pool.submit(_fly, name, base / name) for name in SCENARIOS}
+        futures = {name: pool.submit(_fly, name, base / name, extra) for name in names}
         results = {name: f.result() for name, f in futures.items()}
-    sys.stderr.write(f"\nflew {len(SCENARIOS)} scenarios in {time.monotonic() - t0:.0f} s wall\n")
+    sys.stderr.write(f"\nflew {len(names)} {label}scenarios in {time.monotonic() - t0:.0f} s\n")
     for name, result in results.items():
         sm = result["summary"] or {}
         kappa_max = 1.0 / load_builtin(name).aircraft.min_turn_radius_m
         sys.stderr.write(
-            f"FIGURES {name}: rc={result['returncode']} complete={sm.get('mission_complete')} "
-            f"min_sep={sm.get('min_separation_m')} LoS={sm.get('losses_of_separation')} "
-            f"NFZ={sm.get('nfz_incursions')} "
+            f"FIGURES {label}{name}: rc={result['returncode']} "
+            f"complete={sm.get('mission_complete')} min_sep={sm.get('min_separation_m')} "
+            f"LoS={sm.get('losses_of_separation')} NFZ={sm.get('nfz_incursions')} "
+            f"length={sm.get('flown_length_m')} "
+            f"replan_p50/p99={sm.get('replan_ms_p50')}/{sm.get('replan_ms_p99')} "
             f"kappa/kmax={(sm.get('max_flown_curvature_per_m') or 0.0) / kappa_max:.3f}\n"
         )
     return results
+
+
+@pytest.fixture(scope="module")
+def flights(tmp_path_factory):
+    return fly_all(SCENARIOS, tmp_path_factory.mktemp("flights"))
 
 
 def test_there_are_at_least_six_builtin_scenarios():
