@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from companion.planning.initial_path import DEGREE
+from companion.planning.initial_path import DEGREE, kept_start
 from companion.planning.nurbs import NurbsCurve
 from companion.planning.problem import Intruders, PlanningLimits
 
@@ -166,14 +166,10 @@ def band_curve(
     way, flown at airspeed, keeps every intruder of ``intr`` (constant velocity) outside its
     radius; ``hold_s`` if none does (or without intruders). None if the tail is too short to
     keep its start or no Dubins path exists."""
-    if tail is None or tail.n_ctrl < 7 or tail.degree != DEGREE:
+    kept = kept_start(tail)
+    if kept is None:
         return None
-    U = np.asarray(tail.knots, dtype=float)
-    u4, u5 = float(U[4]), float(U[5])
-    if not 0.0 < u4 < u5 < 1.0:
-        return None
-    cp = np.asarray(tail.control_points, dtype=float)[:, :2]
-    w = np.asarray(tail.weights, dtype=float)
+    cp, w, u4, u5 = kept
     goal = np.asarray(goal, dtype=float)[:2]
     v = lim.airspeed_m_s
     d_goal = np.array([np.cos(yaw_goal), np.sin(yaw_goal)])

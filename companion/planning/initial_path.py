@@ -134,6 +134,22 @@ def refine(curve: NurbsCurve, n_target: int) -> NurbsCurve:
     return NurbsCurve(H[:, :-1] / H[:, -1:], H[:, -1], p, U)
 
 
+def kept_start(tail: NurbsCurve | None):
+    """What a fresh curve from a cut keeps of ``tail``: its planar control points and weights
+    (the first three of each fix C(0), C'(0) and C''(0) of a clamped cubic) and its first two
+    interior knots ``u4, u5``, as ``(cp, w, u4, u5)``; None when the tail is not a cubic with
+    at least 7 control points and two distinct interior knots there."""
+    if tail is None or tail.n_ctrl < 7 or tail.degree != DEGREE:
+        return None
+    U = np.asarray(tail.knots, dtype=float)
+    u4, u5 = float(U[4]), float(U[5])
+    if not 0.0 < u4 < u5 < 1.0:
+        return None
+    cp = np.asarray(tail.control_points, dtype=float)[:, :2]
+    w = np.asarray(tail.weights, dtype=float)
+    return cp, w, u4, u5
+
+
 def direct_from_cut(
     tail: NurbsCurve | None, goal: np.ndarray, yaw_goal: float, min_turn_radius_m: float
 ) -> NurbsCurve | None:
@@ -144,14 +160,10 @@ def direct_from_cut(
     position, tangent and curvature), then runs straight to the goal's collinear end points.
     None when the tail has fewer than 7 control points (no two interior knots to keep).
     """
-    if tail is None or tail.n_ctrl < 7 or tail.degree != DEGREE:
+    kept = kept_start(tail)
+    if kept is None:
         return None
-    U = np.asarray(tail.knots, dtype=float)
-    u4, u5 = float(U[4]), float(U[5])
-    if not 0.0 < u4 < u5 < 1.0:
-        return None
-    cp = np.asarray(tail.control_points, dtype=float)[:, :2]
-    w = np.asarray(tail.weights, dtype=float)
+    cp, w, u4, u5 = kept
     goal = np.asarray(goal, dtype=float)
     d = np.array([np.cos(yaw_goal), np.sin(yaw_goal)])
     dist = float(np.linalg.norm(goal - cp[2]))
