@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 mavsdk = pytest.importorskip("mavsdk")
-from mavsdk.asyncio import Autopilot, ComponentType, Configuration, Mavsdk, Vehicle  # noqa: E402
+from mavsdk.asyncio import Autopilot, Vehicle  # noqa: E402
 from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
 from mavsdk.asyncio.plugins.info import InfoAsync  # noqa: E402
 from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync  # noqa: E402
@@ -26,6 +26,7 @@ from mission.frames import geodetic_to_ned, ned_to_geodetic  # noqa: E402
 from mission.scenario import load_builtin  # noqa: E402
 from mission.truth import read_truth_log  # noqa: E402
 from tests.fdm import sitl_proc  # noqa: E402
+from tests.fdm.mavsdk_client import first, ground_station  # noqa: E402
 
 pytestmark = pytest.mark.flight
 
@@ -40,29 +41,16 @@ def _e7(north: float, east: float) -> tuple[int, int]:
     return int(round(float(lat) * 1e7)), int(round(float(lon) * 1e7))
 
 
-async def _first(gen, predicate=lambda _: True, timeout_s=20.0):
-    async def inner():
-        async for value in gen:
-            if predicate(value):
-                return value
-
-    return await asyncio.wait_for(inner(), timeout_s)
-
-
 async def _scenario(port: int) -> dict:
     out: dict = {}
-    config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
-    async with Mavsdk(config) as sdk:
-        await sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
-        system = await sdk.first_autopilot(timeout_s=20.0)
-        assert system is not None, "no autopilot discovered"
+    async with ground_station(port) as system:
         out["autopilot"] = await system.autopilot_type()
         out["vehicle"] = await system.vehicle_type()
         telemetry, action = TelemetryAsync(system), ActionAsync(system)
         mission, info = MissionRawAsync(system), InfoAsync(system)
         out["version"] = await info.get_version()
-        out["position"] = await _first(telemetry.subscribe_position())
-        out["mode_start"] = await _first(telemetry.subscribe_flight_mode())
+        out["position"] = await first(telemetry.subscribe_position())
+        out["mode_start"] = await first(telemetry.subscribe_flight_mode())
 
         home = (await mission.download_mission())[0]
         items = [MissionItem(0, 0, 16, 1, 1, 0, 0, 0, 0, home.x, home.y, home.z, 0)]
@@ -72,9 +60,9 @@ async def _scenario(port: int) -> dict:
         await mission.upload_mission(items)
         out["downloaded"] = await mission.download_mission()
         await action.arm()
-        out["armed"] = await _first(telemetry.subscribe_armed())
+        out["armed"] = await first(telemetry.subscribe_armed())
         await mission.start_mission()
-        out["mode_mission"] = await _first(
+        out["mode_mission"] = await first(
             telemetry.subscribe_flight_mode(), lambda m: m == FlightMode.MISSION
         )
         progress = []
@@ -93,9 +81,9 @@ async def _scenario(port: int) -> dict:
             # sees and the truth sample nearest it are not the same instant
             return math.hypot(float(n) - GOTO_NE[0], float(e) - GOTO_NE[1]) < 120.0
 
-        out["at_goto"] = await _first(telemetry.subscribe_position(), near_goto, 60.0)
+        out["at_goto"] = await first(telemetry.subscribe_position(), near_goto, 60.0)
         await action.return_to_launch()
-        out["mode_rtl"] = await _first(
+        out["mode_rtl"] = await first(
             telemetry.subscribe_flight_mode(), lambda m: m == FlightMode.RETURN_TO_LAUNCH
         )
     return out

@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 mavsdk = pytest.importorskip("mavsdk")
-from mavsdk.asyncio import Autopilot, ComponentType, Configuration, Mavsdk, Vehicle  # noqa: E402
+from mavsdk.asyncio import Autopilot, Vehicle  # noqa: E402
 from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
 from mavsdk.asyncio.plugins.info import InfoAsync  # noqa: E402
 from mavsdk.asyncio.plugins.mission import MissionAsync  # noqa: E402
@@ -38,6 +38,7 @@ from mission.frames import geodetic_to_ned, ned_to_geodetic  # noqa: E402
 from mission.scenario import load_builtin  # noqa: E402
 from mission.truth import read_truth_log  # noqa: E402
 from tests.fdm import sitl_proc  # noqa: E402
+from tests.fdm.mavsdk_client import first, ground_station  # noqa: E402
 
 pytestmark = pytest.mark.flight
 
@@ -59,13 +60,8 @@ def _ne(pos) -> tuple[float, float]:
     return float(n), float(e)
 
 
-async def _first(gen, predicate=lambda _: True, timeout_s=30.0):
-    async def inner():
-        async for value in gen:
-            if predicate(value):
-                return value
-
-    return await asyncio.wait_for(inner(), timeout_s)
+def _first(gen, predicate=lambda _: True, timeout_s=30.0):
+    return first(gen, predicate, timeout_s)
 
 
 def _items() -> list[MissionItem]:
@@ -86,11 +82,7 @@ def _items() -> list[MissionItem]:
 
 async def _session(port: int) -> dict:
     out: dict = {"modes": []}
-    config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
-    async with Mavsdk(config) as sdk:
-        await sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
-        system = await sdk.first_autopilot(timeout_s=20.0)
-        assert system is not None, "no autopilot discovered"
+    async with ground_station(port) as system:
         out["autopilot"] = await system.autopilot_type()
         out["vehicle"] = await system.vehicle_type()
         telemetry, action = TelemetryAsync(system), ActionAsync(system)

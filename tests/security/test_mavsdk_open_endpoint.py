@@ -12,22 +12,18 @@ from mission.truth import read_truth_log
 from tests.security.support import Peer, acks, mode_command, write_key
 
 mavsdk = pytest.importorskip("mavsdk")
-from mavsdk.asyncio import ComponentType, Configuration, Mavsdk  # noqa: E402
 from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync  # noqa: E402
 from mavsdk.plugins.telemetry import FlightMode  # noqa: E402
 
 from tests.fdm import sitl_proc  # noqa: E402
+from tests.fdm.mavsdk_client import ground_station  # noqa: E402
 
 pytestmark = pytest.mark.flight
 
 
 async def _rtl(port: int) -> FlightMode:
-    config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
-    async with Mavsdk(config) as sdk:
-        await sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
-        system = await sdk.first_autopilot(timeout_s=20.0)
-        assert system is not None, "no autopilot discovered"
+    async with ground_station(port) as system:
         telemetry, action = TelemetryAsync(system), ActionAsync(system)
         await action.return_to_launch()
 
