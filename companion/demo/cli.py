@@ -1,11 +1,14 @@
 """``swerve demo [SCENARIO] [--out DIR] [--speedup N] [--lockstep] [--no-vo] [--list]
 [--signing-key FILE] [--no-signing] [--allow-unsigned LIST] [--autopilot ardupilot|px4]
-[--param NAME=VALUE]...``.
+[--param NAME=VALUE]... [--mode MODE]``.
 
 ``--autopilot px4`` flies the SITL's PX4 personality (``swerve sitl --autopilot px4``) with
 ``swerve fly --autopilot px4`` (OFFBOARD setpoints); the default is ArduPlane. ``--param``
 sets a SITL parameter at start-up, by the autopilot's name (``swerve sitl --param``), e.g.
-``--param COM_OBL_RC_ACT=5`` for PX4's Hold on offboard loss.
+``--param COM_OBL_RC_ACT=5`` for PX4's Hold on offboard loss. ``--mode`` is the SITL's start
+mode (``swerve sitl --mode``, default AUTO): ``--mode LOITER`` (PX4: HOLD) keeps the aircraft
+circling its start until the companion takes over, so that a slow start-up (a lossy link) does
+not leave it flying the mission unguided meanwhile.
 
 Flies a scenario end to end — ``swerve sitl`` and ``swerve fly`` as separate processes on
 free loopback ports (see :mod:`companion.demo.run`) — then scores the SITL's truth log
@@ -95,6 +98,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="NAME=VALUE",
         help="a SITL parameter at start-up, the autopilot's name (repeatable; swerve sitl "
         "--param), e.g. COM_OF_LOSS_T=2",
+    )
+    parser.add_argument(
+        "--mode",
+        default=None,
+        help="the SITL's start mode (swerve sitl --mode; default AUTO), e.g. LOITER to circle "
+        "the start until the companion takes over",
     )
 
 
@@ -228,6 +237,7 @@ def run(args: argparse.Namespace) -> int:
         companion_kill=scenario.faults.companion_kill if scenario.faults is not None else None,
         autopilot=args.autopilot,
         sitl_params=tuple(args.param),
+        sitl_mode=args.mode,
     )
     # the flight is over: a further Ctrl-C must not cut the summary and report short
     signal.signal(signal.SIGINT, signal.SIG_IGN)

@@ -267,6 +267,7 @@ def fly_scenario(
     companion_kill=None,
     autopilot: str = "ardupilot",
     sitl_params: tuple[str, ...] = (),
+    sitl_mode: str | None = None,
 ) -> FlightOutcome:
     """Fly ``scenario_ref`` with a SITL and a companion process; return how it ended.
 
@@ -278,7 +279,8 @@ def fly_scenario(
     ``companion_kill`` (a :class:`mission.scenario_types.CompanionKill`) kills the companion
     and restarts it (module docstring). ``autopilot`` ``"px4"`` flies ``swerve sitl
     --autopilot px4`` with ``swerve fly --autopilot px4`` (the ArduPlane commands are
-    unchanged otherwise). ``sitl_params`` (``NAME=VALUE``) go to the SITL as ``--param``.
+    unchanged otherwise). ``sitl_params`` (``NAME=VALUE``) go to the SITL as ``--param``,
+    ``sitl_mode`` (a mode name) as ``--mode``.
     """
     paths.out_dir.mkdir(parents=True, exist_ok=True)
     port = free_udp_port()
@@ -322,6 +324,8 @@ def fly_scenario(
         fly_cmd += ["--autopilot", autopilot]
     for param in sitl_params:
         sitl_cmd += ["--param", param]
+    if sitl_mode is not None:
+        sitl_cmd += ["--mode", sitl_mode]
     if wall_limit_s is None:
         wall_limit_s = 30.0 + 2.0 * duration_s / max(speedup, 1e-3)
         if lockstep:  # as fast as the companion and the machine allow, up to the speedup

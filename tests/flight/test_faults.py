@@ -77,32 +77,38 @@ LOSSY = """\
 """
 
 
-# crowded's first zone lies on the mission line 330 m from the start, which the aircraft (in
-# AUTO until the companion takes over) reaches at t = 14.6 s. Over the lossy link the
-# companion's start-up (parameter reads and the mission download, retried on wall-clock
-# timeouts) takes ~2 s of wall time, 16 s of vehicle time at 8x: it took over at 18.3 s,
-# inside the zone (measured). At 2x the same start-up costs ~4 s of vehicle time.
-LOSSY_SPEEDUP = {"head-on": SPEEDUP, "crossing-90": SPEEDUP, "crowded": min(SPEEDUP, 2.0)}
+# crowded's first zone lies on the mission line 330 m from the start, which the aircraft
+# reaches at t = 14.6 s if it boots flying the mission (AUTO). Over the lossy link the
+# companion's start-up (parameter reads and the mission and fence downloads, retried on
+# wall-clock timeouts) takes 1-4 s of wall time: at 8x it took over at 18.3 s, inside the zone,
+# and even at 2x a slow start-up on CI (over 7 s wall) once let it in. So crowded boots
+# circling its start (LOITER), as an operator holds an aircraft until the companion is up; the
+# companion takes over from there. Its traffic is scripted on sim time, so the encounters fall
+# elsewhere on the path than in the AUTO flight: the figures print how close they came.
+LOSSY_MODE = {"crowded": ("--mode", "LOITER")}
 
 
 @pytest.mark.parametrize("builtin", ["head-on", "crossing-90", "crowded"])
 def test_lossy_delayed_link_whole_flight_is_still_safe(tmp_path, builtin):
     path = scenario_with_faults(tmp_path, builtin, LOSSY)
-    result = demo(path, tmp_path / "out", LOSSY_SPEEDUP[builtin])
+    result = demo(path, tmp_path / "out", extra=LOSSY_MODE.get(builtin, ()))
     s = assert_safe_and_complete(result)
     c = fault_counters(result["out"])
     up = c["to_vehicle_lost"] / c["to_vehicle_sent"]
     down = c["from_vehicle_lost"] / c["from_vehicle_sent"]
     assert 0.15 < up < 0.25 and 0.15 < down < 0.25, c  # the impairment really acted
     log = read_truth_log(result["out"] / "truth.jsonl")
-    guided = next(e["t_s"] for e in log.events if e.get("mode") == "GUIDED")
+    modes = [e for e in log.events if e.get("mode")]
+    start_mode = LOSSY_MODE.get(builtin, ("", "AUTO"))[1]
+    assert modes[0]["mode"] == start_mode, modes[:3]  # the SITL booted in the mode asked for
+    guided = next(e["t_s"] for e in modes if e["mode"] == "GUIDED")
     figures(
         f"lossy {builtin}",
         s,
         lost_up=f"{up:.3f}",
         lost_down=f"{down:.3f}",
         guided_at_s=guided,
-        speedup=LOSSY_SPEEDUP[builtin],
+        start_mode=start_mode,
     )
 
 
