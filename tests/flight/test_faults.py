@@ -21,7 +21,7 @@ from companion.logs import read_planner_log, read_tlog
 from mission.frames import geodetic_to_ned
 from mission.scenario import load_builtin, load_scenario
 from mission.truth import read_truth_log
-from tests.flight.demo_run import run_demo
+from tests.flight.demo_run import run_demo, start_demo
 from tests.flight.fly_harness import REPO, setpoint_vehicle_times
 
 pytestmark = pytest.mark.flight
@@ -112,46 +112,24 @@ def test_lossy_delayed_link_whole_flight_is_still_safe(tmp_path, builtin):
     )
 
 
-def test_blackout_before_head_on_cpa_is_survived(tmp_path):
-    # head-on: the nominal CPA is at t = 65 s; a 3 s blackout from 55 s. Flown at 1x: the
-    # companion's link-health timers (heartbeat loss 3 s, stream re-request 2 s) are wall
-    # time, as they must be for a real radio, so only 1x shows them acting on a 3 s outage.
+BLACKOUT_TEST = "test_blackout_before_head_on_cpa_is_survived"
+
+
+@pytest.fixture(scope="module", autouse=True)
+def blackout_flight(request, tmp_path_factory):
+    """The blackout flight flies at 1x (see its test): 130 s of wall time with the machine
+    nearly idle. So, when its test is selected, it starts with the module and flies beside the
+    other fault flights; its test waits for it. Stopped by PID at the module's end."""
+    if not any(item.name == BLACKOUT_TEST for item in request.session.items):
+        yield None
+        return
+    base = tmp_path_factory.mktemp("blackout")
+    # head-on: the nominal CPA is at t = 65 s; a 3 s blackout from 55 s
     faults = "  link:\n    blackouts: [{start_s: 55, duration_s: 3}]\n"
-    result = demo(scenario_with_faults(tmp_path, "head-on", faults), tmp_path / "out", 1.0)
-    s = assert_safe_and_complete(result)
-    out = result["out"]
-    assert fault_counters(out)["blackout_dropped"] > 0
-    # on the tlog's clock (wall): the outage is the longest gap between the vehicle's
-    # GLOBAL_POSITION_INT; the companion must ask for its streams again (SET_MESSAGE_INTERVAL)
-    # within it or within 1 s after it
-    gpi, requests = [], []
-    for stamp, msg in read_tlog(out / "fly.tlog"):
-        if msg.get_type() == "GLOBAL_POSITION_INT" and msg.get_srcComponent() == 1:
-            gpi.append((stamp, msg.time_boot_ms * 1e-3))
-        elif msg.get_type() == "COMMAND_LONG" and msg.command == 511:
-            requests.append(stamp)
-    stamps = np.array([w for w, _ in gpi])
-    k = int(np.argmax(np.diff(stamps)))
-    gone, back = stamps[k], stamps[k + 1]
-    assert 54.5 <= gpi[k][1] <= 55.1 and 57.9 <= gpi[k + 1][1] <= 58.5, (gpi[k], gpi[k + 1])
-    rerequested = [w for w in requests if gone < w <= back + 1.0]
-    assert rerequested, (gone, back, requests)
-    exit_line = read_planner_log(out / "planner.jsonl")[-1]
-    sp = setpoint_vehicle_times(out / "fly.tlog")
-    after = sp[sp > 58.0]
-    resume = float(after.min() - 58.0)
-    assert resume < 1.0  # setpoints again within 1 s of the link's return
-    gaps = np.diff(sp[(sp > 40.0) & (sp < 80.0)])
-    figures(
-        "blackout 3 s head-on",
-        s,
-        outage_wall_s=f"{back - gone:.2f}",
-        set_message_interval_sent=len(rerequested),
-        link_lost=exit_line["link"].get("link_lost", 0),
-        reconnects=exit_line["link"].get("reconnects", 0),
-        setpoints_resume_s=f"{resume:.2f}",
-        max_setpoint_gap_s=f"{gaps.max():.2f}",
-    )
+    path = scenario_with_faults(base, "head-on", faults)
+    run = start_demo(path, base / "out", speedup=1.0)
+    yield run, 180.0 + 3.0 * load_scenario(path).duration_s
+    run.stop()
 
 
 def test_adsb_dropout_during_the_conflict_coasts_the_track(tmp_path):
@@ -288,3 +266,47 @@ def test_gps_glitch_no_turn_beyond_the_limit_and_no_zone(tmp_path):
     glitch = [e for e in s["faults"] if e["fault"] == "gps_glitch"]
     assert [e["phase"] for e in glitch] == ["start", "end"]
     figures("gps glitch 200 m 2 s", s, kappa_over_kmax=f"{ratio:.3f}")
+
+
+# last in the module: the other flights fly while it does (the blackout_flight fixture)
+def test_blackout_before_head_on_cpa_is_survived(blackout_flight):
+    # head-on: the nominal CPA is at t = 65 s; a 3 s blackout from 55 s. Flown at 1x: the
+    # companion's link-health timers (heartbeat loss 3 s, stream re-request 2 s) are wall
+    # time, as they must be for a real radio, so only 1x shows them acting on a 3 s outage.
+    run, wall_limit = blackout_flight
+    r = run.wait(wall_limit)
+    result = {"rc": r.rc, "summary": r.summary, "out": r.out, "context": r.context}
+    s = assert_safe_and_complete(result)
+    out = result["out"]
+    assert fault_counters(out)["blackout_dropped"] > 0
+    # on the tlog's clock (wall): the outage is the longest gap between the vehicle's
+    # GLOBAL_POSITION_INT; the companion must ask for its streams again (SET_MESSAGE_INTERVAL)
+    # within it or within 1 s after it
+    gpi, requests = [], []
+    for stamp, msg in read_tlog(out / "fly.tlog"):
+        if msg.get_type() == "GLOBAL_POSITION_INT" and msg.get_srcComponent() == 1:
+            gpi.append((stamp, msg.time_boot_ms * 1e-3))
+        elif msg.get_type() == "COMMAND_LONG" and msg.command == 511:
+            requests.append(stamp)
+    stamps = np.array([w for w, _ in gpi])
+    k = int(np.argmax(np.diff(stamps)))
+    gone, back = stamps[k], stamps[k + 1]
+    assert 54.5 <= gpi[k][1] <= 55.1 and 57.9 <= gpi[k + 1][1] <= 58.5, (gpi[k], gpi[k + 1])
+    rerequested = [w for w in requests if gone < w <= back + 1.0]
+    assert rerequested, (gone, back, requests)
+    exit_line = read_planner_log(out / "planner.jsonl")[-1]
+    sp = setpoint_vehicle_times(out / "fly.tlog")
+    after = sp[sp > 58.0]
+    resume = float(after.min() - 58.0)
+    assert resume < 1.0  # setpoints again within 1 s of the link's return
+    gaps = np.diff(sp[(sp > 40.0) & (sp < 80.0)])
+    figures(
+        "blackout 3 s head-on",
+        s,
+        outage_wall_s=f"{back - gone:.2f}",
+        set_message_interval_sent=len(rerequested),
+        link_lost=exit_line["link"].get("link_lost", 0),
+        reconnects=exit_line["link"].get("reconnects", 0),
+        setpoints_resume_s=f"{resume:.2f}",
+        max_setpoint_gap_s=f"{gaps.max():.2f}",
+    )

@@ -1,7 +1,10 @@
 """Every built-in scenario flown end to end through ``swerve demo`` (real ``swerve sitl`` and
 ``swerve fly`` processes over loopback UDP), scored from the SITL's truth log. The demos fly
 ``--lockstep`` (the same flight whatever else the machine is doing;
-``SWERVE_FLIGHT_LOCKSTEP=0`` flies them free-running).
+``SWERVE_FLIGHT_LOCKSTEP=0`` flies them free-running at ``SWERVE_FLIGHT_SPEEDUP``, default 8).
+In lockstep the speedup is only a cap and the truth log is the same at any cap
+(``tests/flight/test_lockstep.py``), so they fly capped at ``SWERVE_FLIGHT_LOCKSTEP_SPEEDUP``
+(default 30): as fast as the two cores allow.
 
 The demos run two at a time (the machine has two cores) from one module-scoped fixture; each
 parametrised test waits for its own scenario's result and asserts on its ``summary.json``:
@@ -33,17 +36,19 @@ pytestmark = pytest.mark.flight
 SPEEDUP = float(os.environ.get("SWERVE_FLIGHT_SPEEDUP", "8"))
 PARALLEL = int(os.environ.get("SWERVE_FLIGHT_PARALLEL", "2"))
 LOCKSTEP = os.environ.get("SWERVE_FLIGHT_LOCKSTEP", "1") != "0"  # repeatable at any load
+LOCKSTEP_SPEEDUP = float(os.environ.get("SWERVE_FLIGHT_LOCKSTEP_SPEEDUP", "30"))
 SCENARIOS = builtin_names()
 
 
 def _fly(name: str, out: Path, extra: tuple[str, ...] = ()) -> dict:
     """Run one demo to the end (``extra``: more ``swerve demo`` arguments); return its summary
     and process facts."""
-    wall_limit = 120.0 + 3.0 * load_builtin(name).duration_s / SPEEDUP
+    speedup = LOCKSTEP_SPEEDUP if LOCKSTEP else SPEEDUP
+    wall_limit = 120.0 + 3.0 * load_builtin(name).duration_s / min(speedup, SPEEDUP)
     r = run_demo(
         name,
         out,
-        speedup=SPEEDUP,
+        speedup=speedup,
         wall_limit_s=wall_limit,
         extra_args=(*(("--lockstep",) if LOCKSTEP else ()), *extra),
     )
