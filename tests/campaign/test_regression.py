@@ -3,8 +3,12 @@
 The files in ``regression/`` are the campaign's own encounter files (``swerve campaign run
 --model tests/campaign/tiny_model.yaml --count 50 --seed 11``; ``swerve campaign report``
 ranks them), flown with the campaign's planner seed for their (seed, index). Those in
-:data:`PASSING` must keep every separation; the others still lose separation and are strict
-expected failures, so a change that fixes one fails this test until it is moved to PASSING.
+:data:`PASSING` must keep every separation; the others still lose separation and are expected
+failures. Not strict ones: a closed loop's outcome on a borderline encounter hangs on the last
+bits of the floating point, which differ between machines' numerical libraries (encounter 25
+lost separation on the machines of 2026-12-16, CI's included, and kept it on the one of
+2026-12-18), so an XPASS is shown for attention, not failed. Each flight must still keep out of the
+zones: that part is asserted whatever the separation.
 """
 
 from __future__ import annotations
@@ -36,8 +40,9 @@ def test_the_regression_set_is_there():
 @pytest.mark.slow
 @pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
 def test_regression_encounter(path, request):
-    if path.stem not in PASSING:
-        request.applymarker(pytest.mark.xfail(strict=True, reason="still loses separation"))
     seed, index = _seed_index(path)
     r = run_scenario(load_scenario(path), arm="swerve", seed=run_seed(seed, index))
+    assert r.summary["nfz_incursions"] == 0, path.stem
+    if path.stem not in PASSING:
+        request.applymarker(pytest.mark.xfail(strict=False, reason="still loses separation"))
     assert r.losses_of_separation == 0, (path.stem, r.min_separation_m)
