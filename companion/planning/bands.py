@@ -108,43 +108,41 @@ def dubins_points(
     if best is None:
         return None
     total, s0, a0, heading, length, s1, a1 = best
-    out = []
-    for d in np.arange(0.0, total + 1e-9, step_m):
-        if d <= r * a0:
-            psi = psi0 + s0 * d / r
-            c = p0 + s0 * r * np.array([-np.sin(psi0), np.cos(psi0)])
-            out.append(c + s0 * r * np.array([np.sin(psi), -np.cos(psi)]))
-        elif d <= r * a0 + length:
-            q0 = p0 + s0 * r * np.array([-np.sin(psi0), np.cos(psi0)])
-            q0 = q0 + s0 * r * np.array([np.sin(heading), -np.cos(heading)])
-            out.append(q0 + (d - r * a0) * np.array([np.cos(heading), np.sin(heading)]))
-        else:
-            psi = psi1 - s1 * (total - d) / r
-            c = p1 + s1 * r * np.array([-np.sin(psi1), np.cos(psi1)])
-            out.append(c + s1 * r * np.array([np.sin(psi), -np.cos(psi)]))
-    out.append(np.asarray(p1, dtype=float))
-    return np.array(out)
+    d = np.arange(0.0, total + 1e-9, step_m)
+    c0 = p0 + s0 * r * np.array([-np.sin(psi0), np.cos(psi0)])
+    c1 = p1 + s1 * r * np.array([-np.sin(psi1), np.cos(psi1)])
+    q0 = c0 + s0 * r * np.array([np.sin(heading), -np.cos(heading)])
+    # the first turn, the straight, the last turn: each sample on the part its distance is in
+    psi_a = psi0 + s0 * d / r
+    turn0 = c0 + s0 * r * np.column_stack([np.sin(psi_a), -np.cos(psi_a)])
+    straight = q0 + (d - r * a0)[:, None] * np.array([np.cos(heading), np.sin(heading)])
+    psi_b = psi1 - s1 * (total - d) / r
+    turn1 = c1 + s1 * r * np.column_stack([np.sin(psi_b), -np.cos(psi_b)])
+    part = np.where(d <= r * a0, 0, np.where(d <= r * a0 + length, 1, 2))[:, None]
+    out = np.where(part == 0, turn0, np.where(part == 1, straight, turn1))
+    return np.vstack([out, np.asarray(p1, dtype=float)[None, :]])
 
 
 def _band_points(cp, track, hold_s, aim, yaw_goal, r, v, dt):
     """Ownship points ``dt`` apart in time from cp[2]: turn onto ``track`` and hold it until
     ``hold_s``, then the Dubins CSC path to ``aim`` on ``yaw_goal`` (None if there is none)."""
     omega = v / r
-    pos = cp[2].copy()
     tan0 = cp[2] - cp[1]
-    psi = float(np.arctan2(tan0[1], tan0[0]))
-    pts = [pos.copy()]
-    t = 0.0
-    while t < hold_s:
-        err = (track - psi + np.pi) % (2.0 * np.pi) - np.pi
-        psi += float(np.clip(err, -omega * dt, omega * dt))
-        pos = pos + v * dt * np.array([np.cos(psi), np.sin(psi)])
-        pts.append(pos.copy())
+    psi0 = float(np.arctan2(tan0[1], tan0[0]))
+    steps, t = 0, 0.0
+    while t < hold_s:  # as many steps of dt as it takes to pass hold_s
         t += dt
-    way = dubins_points(pos, psi, aim, float(yaw_goal), r, v * dt)
+        steps += 1
+    err = (track - psi0 + np.pi) % (2.0 * np.pi) - np.pi  # the turn onto the track, at omega
+    k = np.arange(1, steps + 1)
+    psi = psi0 + np.sign(err) * np.minimum(k * omega * dt, abs(err))
+    step = v * dt * np.column_stack([np.cos(psi), np.sin(psi)])
+    pts = np.vstack([cp[2][None, :], cp[2] + np.cumsum(step, axis=0)])
+    end_psi = float(psi[-1]) if steps else psi0
+    way = dubins_points(pts[-1], end_psi, aim, float(yaw_goal), r, v * dt)
     if way is None:
         return None
-    return np.vstack([np.array(pts), way[1:]])
+    return np.vstack([pts, way[1:]])
 
 
 def band_curve(
