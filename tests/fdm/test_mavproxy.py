@@ -79,5 +79,6 @@ def test_mavproxy_lists_waypoints_and_changes_mode(tmp_path):
         assert "DO_SET_MODE: ACCEPTED" in out, out
         assert "Mode LOITER" in out, out
         assert sitl.stop() == 0
-    modes = list(read_truth_log(truth).modes)
+    # mode-change events (written with the HEARTBEAT that announced the mode), not samples
+    modes = [e["mode"] for e in read_truth_log(truth).events if e["what"] == "mode_change"]
     assert modes[0] == "AUTO" and modes[-1] == "LOITER"

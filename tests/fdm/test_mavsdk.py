@@ -112,8 +112,11 @@ def test_mavsdk_discovers_flies_a_mission_goto_and_rtl(tmp_path):
     assert {t for _, t in out["progress"]} == {4}
 
     log = read_truth_log(truth)
+    # the last mode from the mode-change events (written with the HEARTBEAT that announced
+    # it): the next sample may come after the stop
+    changes = [e["mode"] for e in log.events if e["what"] == "mode_change"]
     modes = list(log.modes)
-    assert "GUIDED" in modes and modes[-1] == "RTL"
+    assert "GUIDED" in modes and changes[-1] == "RTL"
     first_guided = modes.index("GUIDED")
     assert "AUTO" in modes[:first_guided]
     reached = [e["seq"] for e in log.events if e["what"] == "wp_reached"]

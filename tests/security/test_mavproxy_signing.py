@@ -74,6 +74,7 @@ def test_mavproxy_keyed_by_passphrase_commands_a_signed_sitl(tmp_path):
         assert "DO_SET_MODE: ACCEPTED" in out and "Mode LOITER" in out, out
         assert sitl.stop() == 0
         err = sitl.stderr()
-    modes = list(read_truth_log(truth).modes)
+    # mode-change events (written with the HEARTBEAT that announced the mode), not samples
+    modes = [e["mode"] for e in read_truth_log(truth).events if e["what"] == "mode_change"]
     assert modes[0] == "AUTO" and modes[-1] == "LOITER"
     assert "signing_unsigned=" in err and "signing_ok=" in err, err

@@ -52,6 +52,9 @@ def test_mavsdk_on_an_unsigned_allowed_endpoint(tmp_path):
         assert asyncio.run(asyncio.wait_for(_rtl(port), 60.0)) == FlightMode.RETURN_TO_LAUNCH
         assert sitl.stop() == 0
         err = sitl.stderr()
-    modes = list(read_truth_log(truth).modes)
-    assert modes[-1] == "RTL" and "LOITER" not in modes
+    # the mode-change events, not the samples: the SITL writes the event and sends the
+    # HEARTBEAT MAVSDK saw in the same step, while the next sample may come after the stop
+    log = read_truth_log(truth)
+    modes = [e["mode"] for e in log.events if e["what"] == "mode_change"]
+    assert modes[-1] == "RTL" and "LOITER" not in modes, modes
     assert "signing_open_link=" in err and "signing_unsigned=" in err, err
