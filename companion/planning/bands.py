@@ -31,6 +31,7 @@ __all__ = ["BAND_STEP_DEG", "resolution", "band_curve", "dubins_points"]
 BAND_STEP_DEG = 2.0
 CURVE_RADIUS_FACTOR = 1.15
 TIME_STEP_S = 0.25
+START_M = 20.0  # the kept start of the bands' curve (position, tangent, curvature) is this short
 
 
 def _own_paths(p0, psi0, delta, v, omega, t):
@@ -145,6 +146,21 @@ def _band_points(cp, track, hold_s, aim, yaw_goal, r, v, dt):
     return np.vstack([pts, way[1:]])
 
 
+def _short_start(tail: NurbsCurve, start_m: float, max_inserts: int = 8) -> NurbsCurve:
+    """``tail`` with knots inserted in its first span (halving it each time, the curve
+    unchanged) until its third control point is within ``start_m`` of the first: the kept
+    start of a curve from the cut is then that short, and the turn onto the resolution track
+    begins there rather than one (possibly hundreds of metres long) span on."""
+    curve = tail
+    for _ in range(max_inserts):
+        cp = np.asarray(curve.control_points, dtype=float)
+        U = np.asarray(curve.knots, dtype=float)
+        if curve.n_ctrl < 4 or np.linalg.norm(cp[2, :2] - cp[0, :2]) <= start_m or U[4] >= 1.0:
+            break
+        curve = curve.insert_knot(0.5 * float(U[4]))
+    return curve
+
+
 def band_curve(
     tail: NurbsCurve,
     track: float,
@@ -164,7 +180,7 @@ def band_curve(
     way, flown at airspeed, keeps every intruder of ``intr`` (constant velocity) outside its
     radius; ``hold_s`` if none does (or without intruders). None if the tail is too short to
     keep its start or no Dubins path exists."""
-    kept = kept_start(tail)
+    kept = kept_start(_short_start(tail, START_M))
     if kept is None:
         return None
     cp, w, u4, u5 = kept

@@ -283,6 +283,21 @@ class NurbsCurve:
             _from_homogeneous(Q[cut:], p, right_knots),
         )
 
+    def insert_knot(self, u: float) -> NurbsCurve:
+        """The same curve with the knot ``u`` (0 < u < 1) inserted once (Boehm's algorithm):
+        one control point more, the geometry unchanged (to rounding). Refused (ValueError)
+        where ``u`` already has multiplicity ``degree``."""
+        u = _scalar_parameter(u, "u")
+        if not 0.0 < u < 1.0:
+            raise ValueError(f"u must lie strictly inside (0, 1), got {u}")
+        p, U = self.degree, self.knots
+        mult = int(np.count_nonzero(U == u))
+        if mult >= p:
+            raise ValueError(f"u = {u} already has multiplicity {mult} = degree")
+        k = int(np.searchsorted(U, u, side="right")) - 1
+        Q = _insert_knot(self._homogeneous, U, p, u, k, mult, 1)
+        return _from_homogeneous(Q, p, np.concatenate([U[: k + 1], [u], U[k + 1 :]]))
+
     # ------------------------------------------------------------------ projection
     def closest_parameter(
         self, point: object, s_hint: float | None = None, window: float = 0.25

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from companion.planning.bands import dubins_points, resolution
+from companion.planning.bands import START_M, _short_start, band_curve, dubins_points, resolution
+from companion.planning.nurbs import NurbsCurve
 from companion.planning.problem import Intruders, PlanningLimits
 
 
@@ -32,3 +33,30 @@ def test_head_on_resolves_with_a_right_turn_and_a_blocked_sky_with_the_least_bad
     boxed = Intruders(ring, -ring / 300.0 * 20.0, np.full(24, 75.0))  # all closing in on us
     _, _, free = resolution(np.zeros(2), 0.0, boxed, lim, 30.0)
     assert not free
+
+
+def test_the_bands_curve_keeps_a_short_start_and_the_cut_continuous():
+    # a long tail with few control points: its third control point lies hundreds of metres on
+    tail = NurbsCurve(np.array([[0.0, 0], [300, 0], [600, 0], [900, 0], [1200, 0], [1500, 0],
+                                [1800, 0]]), np.ones(7), 3)  # fmt: skip
+    short = _short_start(tail, START_M)
+    cp = np.asarray(short.control_points)
+    assert np.linalg.norm(cp[2] - cp[0]) <= START_M < np.linalg.norm(tail.control_points[2])
+    s = np.linspace(0, 1, 50)
+    assert np.allclose(short.evaluate(s), tail.evaluate(s), atol=1e-9)
+    lim = PlanningLimits()
+    head_on = Intruders(np.array([[800.0, 0.0]]), np.array([[-23.0, 0.0]]), np.array([75.0]))
+    track, hold, _ = resolution(np.zeros(2), 0.0, head_on, lim, 30.0)
+    curve = band_curve(tail, track, hold, np.array([3000.0, 0.0]), 0.0, lim, head_on)
+    assert curve is not None
+    # position, first and second derivative continuous at the cut
+    assert np.allclose(curve.evaluate(0.0), tail.evaluate(0.0), atol=1e-9)
+    for k in (1, 2):
+        assert np.allclose(curve.derivative(0.0, k), tail.derivative(0.0, k), atol=1e-6)
+    # it turns off the head-on within the first 100 m, and keeps clear of the intruder
+    pts = curve.evaluate(np.linspace(0, 1, 2000))
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))])
+    assert abs(pts[np.searchsorted(arc, 100.0), 1]) > 1.0
+    t = arc / lim.airspeed_m_s
+    sep = np.linalg.norm(pts - (head_on.pos_m[0] + t[:, None] * head_on.vel_m_s[0]), axis=1)
+    assert sep[t <= 30.0].min() >= 75.0

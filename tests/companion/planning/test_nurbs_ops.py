@@ -211,3 +211,27 @@ def test_split_next_to_a_knot_keeps_valid_knot_vectors():
             a, b = curve.split(float(s))
             np.testing.assert_allclose(a.evaluate(t), curve.evaluate(s * t), atol=1e-9)
             np.testing.assert_allclose(b.evaluate(t), curve.evaluate(s + (1 - s) * t), atol=1e-9)
+
+
+@settings(max_examples=40, deadline=None)
+@given(curve=curves(), s=st.floats(0.01, 0.99))
+def test_insert_knot_keeps_the_curve_and_adds_one_control_point(curve: NurbsCurve, s: float):
+    assume(_multiplicity(curve, s) < curve.degree)
+    refined = curve.insert_knot(s)
+    assert refined.n_ctrl == curve.n_ctrl + 1 and refined.degree == curve.degree
+    assert np.count_nonzero(refined.knots == s) == _multiplicity(curve, s) + 1
+    t = np.linspace(0.0, 1.0, 41)
+    scale = float(np.abs(curve.control_points).max())
+    np.testing.assert_allclose(refined.evaluate(t), curve.evaluate(t), rtol=0, atol=1e-9 * scale)
+    for k in (1, 2):
+        assert_close_vectors(refined.derivative(t, k), curve.derivative(t, k), 1e-7)
+
+
+def test_insert_knot_refuses_a_full_knot_and_the_ends():
+    c = NurbsCurve(np.array([[0.0, 0], [1, 1], [2, 0], [3, 1], [4, 0]]), np.ones(5), 2)
+    full = c.insert_knot(0.5).insert_knot(0.5)
+    with pytest.raises(ValueError, match="multiplicity"):
+        full.insert_knot(0.5)
+    for u in (0.0, 1.0):
+        with pytest.raises(ValueError, match="strictly inside"):
+            c.insert_knot(u)
