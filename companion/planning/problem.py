@@ -25,7 +25,13 @@ Constraints (g <= 0 feasible), each aggregated over samples as the sum of the po
 violations when any sample violates, else the largest (negative) margin:
   g0 curvature: 100 (kappa / kappa_plan - 1) at every sample of the whole curve, kappa_plan =
      kappa_plan_fraction / min_turn_radius (the rest of the turn rate is left to the guidance);
-  g1 no-fly: (safe_radius + zone_margin) - signed distance, at every sample;
+  g1 no-fly: (safe_radius + zone_margin) - signed distance, at every sample; a positive
+     aggregate is multiplied by ``zone_weight`` (default 1000), so that wherever every
+     candidate violates something (best effort) the search and the acceptance give up traffic
+     separation before zone clearance: a zone is a hard limit, a conflict that cannot be
+     solved is what best effort is for. With the plain sum (weight 1) best-effort steps
+     traded metres of zone incursion for metres of VO miss distance one for one, and flew
+     into zones (a campaign's only incursions, 63 m deep).
   g2 traffic, VO on: for samples with arc length <= airspeed * horizon (s in [0, s_tau]),
      R - d_min of the relative straight-line motion (VO), the intruder predicted (constant
      velocity) to the time t_j the aircraft reaches the sample (arc / airspeed), the ownship
@@ -108,6 +114,7 @@ class PlanningLimits:
     vo_whole_path: bool = False
     length_cap_factor: float = 1.5
     length_cap_weight: float = 0.1
+    zone_weight: float = 1000.0  # g1 (zones) before g2 (traffic) in best effort
 
     def __post_init__(self) -> None:
         for name in ("airspeed_m_s", "min_turn_radius_m", "view_range_m", "horizon_s"):
@@ -119,6 +126,10 @@ class PlanningLimits:
         if not self.length_cap_factor >= 1.0:
             raise ValueError(
                 f"PlanningLimits.length_cap_factor must be >= 1, got {self.length_cap_factor!r}"
+            )
+        if not (np.isfinite(self.zone_weight) and self.zone_weight >= 1.0):
+            raise ValueError(
+                f"PlanningLimits.zone_weight must be finite and >= 1, got {self.zone_weight!r}"
             )
         if not self.length_cap_weight > 0.0:
             raise ValueError(
@@ -386,7 +397,10 @@ class CurveProblem:
         length)."""
         f, gk, gz, gv, _, length = self._terms(X)
         g_len = self._length_violation(length)
-        g = np.stack([_aggregate(gk), _aggregate(gz), _aggregate(gv), g_len], axis=1)
+        g_zone = _aggregate(gz)
+        if self.limits.zone_weight != 1.0:
+            g_zone = np.where(g_zone > 0.0, self.limits.zone_weight * g_zone, g_zone)
+        g = np.stack([_aggregate(gk), g_zone, _aggregate(gv), g_len], axis=1)
         f = np.where(np.isfinite(f), f, np.inf)
         return f, g
 

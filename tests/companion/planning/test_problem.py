@@ -179,6 +179,31 @@ def test_zone_constraint_inflated_by_safe_radius():
         assert p.report(p.x0)["feasible"] == feasible
 
 
+def test_zone_violation_outweighs_traffic_violation_in_the_sum():
+    # best effort compares summed violations: a curve 5 m inside a zone's margin must count
+    # as worse than one that misses an intruder's VO radius by tens of metres
+    tail = _straight_tail()
+    goal = (np.array([2000.0, 0.0]), 0.0)
+    zones = ZoneSet.from_specs([("circle", 1000.0, 150.0 + 55.0, 150.0)])
+    g = {}
+    for weight in (1.0, LIM.zone_weight):
+        lim = PlanningLimits(zone_weight=weight)
+        p = CurveProblem(tail, lim, goal_pose=goal, zones=zones)
+        g[weight] = p.evaluate(p.x0[None])[1][0]
+    assert LIM.zone_weight >= 100.0
+    assert g[LIM.zone_weight][1] == pytest.approx(LIM.zone_weight * g[1.0][1]) and g[1.0][1] > 0
+    assert np.array_equal(np.delete(g[LIM.zone_weight], 1), np.delete(g[1.0], 1))
+    traffic = CurveProblem(tail, LIM, goal_pose=goal, intruders=_intruders((900, 30), (-23, 0)))
+    g_traffic = traffic.evaluate(traffic.x0[None])[1][0, 2]
+    assert g[1.0][1] < g_traffic < g[LIM.zone_weight][1]
+    # feasibility itself is unchanged: a clear curve stays clear
+    clear = ZoneSet.from_specs([("circle", 1000.0, 150.0 + 65.0, 150.0)])
+    p = CurveProblem(tail, LIM, goal_pose=goal, zones=clear)
+    assert p.report(p.x0)["feasible"]
+    with pytest.raises(ValueError, match="zone_weight"):
+        PlanningLimits(zone_weight=0.5)
+
+
 def test_batched_evaluation_matches_row_by_row(curved_tail):
     _, _, tail = curved_tail
     zones = ZoneSet.from_specs([("circle", 700.0, 500.0, 100.0)])
