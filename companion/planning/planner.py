@@ -32,6 +32,16 @@ One step (the paper's deliberative loop), each part in its own module:
    acceptance rule 2b: such searches gained a median 0.8 m) than an infeasible one;
    ``deadline_s`` is a hard stop. Tails with fewer than ``min_ctrl`` control points get knots
    inserted first (same curve, more freedom).
+5. rescue (``bands``, on by default): a step that still ends infeasible with traffic in view
+   (the search stayed infeasible, or the base had no freedom) asks the direction bands
+   (:mod:`companion.planning.bands`) for a way out: the curve that turns onto the
+   conflict-free track nearest the current course, holds it and turns back for the goal. It is
+   flown as it is when it satisfies every constraint ("band_resolution"); otherwise, when it
+   violates less than the best so far, LSHADE-COP runs around it too, and its result is taken
+   when feasible or a best effort violating less than the first search's ("band_base"). The
+   search around the previous or fresh curve always runs first, so the rescue never changes
+   a step that search solves (as a replacement for that search it ended steps infeasible the
+   search alone would have solved). Measured on the default campaign model: see the README.
 
 The path handed to guidance ends with a straight run-out of ``runout_m`` along the last
 waypoint's yaw (never optimised, not part of the mission), so that the vector field's open-end
@@ -99,7 +109,7 @@ class PlannerConfig:
     runout_m: float = 300.0  # straight continuation past the last waypoint (guidance only)
     keep_tolerance: float = 0.5  # the previous curve counts as feasible up to this violation
     best_effort: bool = True  # previous curve infeasible too: take the less-violating one
-    bands: bool = False  # rescue steps: the direction-bands curve as fallback / search base
+    bands: bool = True  # rescue of steps still infeasible: the direction bands (step 5)
     band_lookahead_s: float = 30.0
     clear_improve_every: int = 4  # improvement steps while the direct path is clear: every
     # n-th searches (acceptance rule 2b on the others; 1: all, as before)
@@ -248,6 +258,30 @@ class Planner:
         problems["band"] = self.problem(curve, intr)
         return self._candidate(problems["band"])
 
+    def _rescue(self, tail, intr, problems, previous, fresh, rules, d, res, t0):
+        """A step that ends infeasible (``d``, after the search ``res`` or with no freedom):
+        the direction-bands curve (:mod:`companion.planning.bands`). Returns ``(d, res, band)``:
+        ``band`` (a Candidate) when the bands' curve is feasible as it is (fly it); else the
+        decision and result of a search around it when that does better than ``d`` -- a
+        feasible curve, or a best effort violating less than the first search's -- with base
+        ``"band"``; else ``d`` and ``res`` unchanged. The search around the previous (or
+        fresh) curve always runs first, so a step it solves is never changed."""
+        band = self._band(tail, intr, problems)
+        if band is None:
+            return d, res, None
+        if band.feasible:
+            return d, res, band
+        best = previous.violation if res is None else min(previous.violation, res.violation)
+        if not band.dim or band.violation >= best:
+            return d, res, None
+        found = self.optimise(problems["band"], False, t0)
+        d2 = decide(previous, fresh, Optimised(found.fun, found.violation, found.feasible), rules)
+        if d2.action is Action.ACCEPT or (
+            d2.action is Action.BEST_EFFORT and found.violation < best
+        ):
+            return replace(d2, base="band", flags=d2.flags | {"band_base"}), found, None
+        return d, res, None
+
     @staticmethod
     def _candidate(problem: CurveProblem, with_clusters: bool = False) -> Candidate:
         f, g = problem.evaluate(problem.x0[None, :])
@@ -300,34 +334,26 @@ class Planner:
         d = decide(previous, fresh, None, rules)
         if d.action is Action.VALIDATED:
             return self._result(now, t0, flags | d.flags | {"validated"}, **kept)
-        band = None
-        if d.action is Action.SEARCH and not d.previous_feasible and cfg.bands and len(intr):
-            band = self._band(prog.tail, intr, problems)
-            if (
-                band is not None
-                and band.dim
-                and band.violation
-                < min(previous.violation, np.inf if fresh is None else fresh.violation)
-            ):
-                d = replace(d, base="band", flags=d.flags | {"band_base"})
         res = None
         if d.action is Action.SEARCH:
-            searched = d
             res = self.optimise(problems[d.base], d.previous_feasible, t0)
             d = decide(previous, fresh, Optimised(res.fun, res.violation, res.feasible), rules)
-            if searched.base == "band" and d.action in (Action.ACCEPT, Action.BEST_EFFORT):
-                d = replace(d, base="band", flags=d.flags | searched.flags)
-            elif searched.base == "band" and d.action is not Action.KEEP:
-                d = replace(d, action=Action.KEEP)
-            if band is not None and band.feasible and d.action is not Action.ACCEPT:
-                # the search stayed infeasible: the bands' way out, as it is
-                self._accept(problems["band"], problems["band"].x0, True)
-                taken = dict(changed=True, accepted=True, cost=band.cost, optimised=True, **seen)
-                taken.update(nfev=res.nfev, nit=res.nit)
-                return self._result(now, t0, flags | {"band_resolution"}, **taken)
             self._infeasible_steps += not d.previous_feasible and d.action is not Action.ACCEPT
+        stuck = not d.previous_feasible and d.action not in (Action.ACCEPT, Action.REBASE)
+        spent = (0, 0) if res is None else (res.nfev, res.nit)
+        if stuck and cfg.bands and len(intr):
+            d, res, band = self._rescue(
+                prog.tail, intr, problems, previous, fresh, rules, d, res, t0
+            )
+            if res is not None and d.base == "band":
+                spent = (spent[0] + res.nfev, spent[1] + res.nit)
+            if band is not None:  # the bands' way out, as it is
+                self._accept(problems["band"], problems["band"].x0, True)
+                taken = dict(changed=True, accepted=True, cost=band.cost, **seen)
+                taken.update(optimised=res is not None, nfev=spent[0], nit=spent[1])
+                return self._result(now, t0, flags | {"band_resolution"}, **taken)
         flags |= d.flags
-        ran = {} if res is None else dict(optimised=True, nfev=res.nfev, nit=res.nit)
+        ran = {} if res is None else dict(optimised=True, nfev=spent[0], nit=spent[1])
         taken = dict(changed=True, accepted=True, **seen, **ran)
         if d.action is Action.REBASE:
             self._accept(problems["fresh"], problems["fresh"].x0, True)

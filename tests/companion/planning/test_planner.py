@@ -81,13 +81,13 @@ KNOWN_FLAGS = {
     "fast_path", "validated", "rebased", "fresh_base", "no_freedom", "infeasible_kept_previous",
     "infeasible_best_effort", "intruder_inside_safe_radius", "bad_track", "bad_state",
     "waypoint_reached", "mission_complete", "leg_advanced", "final_approach", "leg_resync",
-    "leg_infeasible", "nothing_to_improve",
+    "leg_infeasible", "nothing_to_improve", "band_base", "band_resolution",
 }  # fmt: skip
 
 
-def _fly(seed, traffic, steps=25):
+def _fly(seed, traffic, steps=25, **cfg):
     """Control points of every step's path, and the results, flying straight ahead."""
-    p = _planner(seed)
+    p = _planner(seed, **cfg)
     paths, results = [], []
     for k in range(steps):
         t = 0.1 * k
@@ -124,6 +124,38 @@ def test_different_inputs_give_defined_and_different_results():
             assert all(r.flags == {"fast_path"} and not r.optimised for r in results)
         else:
             assert any(r.optimised for r in results) and results[-1].intruders_in_view == 1
+
+
+def test_direction_bands_never_change_a_step_the_search_solves():
+    # the head-on is solved by the search around the previous curve at every step: with the
+    # bands' rescue on (the default) or off, the same paths (the rescue once replaced such a
+    # search by one around the bands' curve, and the step ended infeasible)
+    assert PlannerConfig().bands
+    on, r_on = _fly(5, _head_on, steps=60)
+    off, r_off = _fly(5, _head_on, steps=60, bands=False)
+    assert any(r.optimised and r.accepted for r in r_on)
+    assert _same(on, off)
+    assert [r.flags for r in r_on] == [r.flags for r in r_off]
+    assert all(r.feasible for r in r_on[-10:])
+
+
+def test_direction_bands_rescue_a_search_with_no_way_out():
+    # one free control point cannot turn the path off a head-on 1000 m ahead: the search
+    # alone stays infeasible; the bands' curve (turn right onto a clear track, hold, back to
+    # the goal) is the way out, searched around and flown
+    def fly(bands):
+        p = _planner(bands=bands, max_free=1)
+        return [p.step(_state(0.1 * k, V * 0.1 * k), _head_on(0.1 * k, 1000.0), 0.1 * k)
+                for k in range(20)]  # fmt: skip
+
+    alone, rescued = fly(False), fly(True)
+    assert not any(r.feasible for r in alone[:5])
+    assert not {"band_base", "band_resolution"} & set().union(*(r.flags for r in alone))
+    first = rescued[0]
+    assert first.flags & {"band_base", "band_resolution"} and first.accepted and first.feasible
+    assert all(r.feasible for r in rescued)
+    pts = first.current.evaluate(np.linspace(0, 1, 400))
+    assert pts[:, 1].max() > 50.0  # to the right (east of a northbound course)
 
 
 def test_infeasible_keeps_previous_curve_and_flags_it():
