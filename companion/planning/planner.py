@@ -32,8 +32,9 @@ One step (the paper's deliberative loop), each part in its own module:
    acceptance rule 2b: such searches gained a median 0.8 m) than an infeasible one;
    ``deadline_s`` is a hard stop. Tails with fewer than ``min_ctrl`` control points get knots
    inserted first (same curve, more freedom).
-5. rescue (``bands``, on by default): a step that still ends infeasible with traffic in view
-   (the search stayed infeasible, or the base had no freedom) asks the direction bands
+5. rescue (``bands``, on by default; VO on only: the bands predict the intruders' motion,
+   which the plain replanner of VO off does not): a step that still ends infeasible with
+   traffic in view (the search stayed infeasible, or the base had no freedom) asks the bands
    (:mod:`companion.planning.bands`) for a way out: the curve that turns onto the
    conflict-free track nearest the current course, holds it and turns back for the goal. It is
    flown as it is when it satisfies every constraint ("band_resolution"); otherwise, when it
@@ -341,7 +342,7 @@ class Planner:
             self._infeasible_steps += not d.previous_feasible and d.action is not Action.ACCEPT
         stuck = not d.previous_feasible and d.action not in (Action.ACCEPT, Action.REBASE)
         spent = (0, 0) if res is None else (res.nfev, res.nit)
-        if stuck and cfg.bands and len(intr):
+        if stuck and cfg.bands and lim.use_vo and len(intr):
             d, res, band = self._rescue(
                 prog.tail, intr, problems, previous, fresh, rules, d, res, t0
             )

@@ -24,7 +24,10 @@ from mission.scenario import load_scenario
 
 HERE = Path(__file__).with_name("regression")
 FILES = sorted(HERE.glob("*.yaml"))
-PASSING: frozenset[str] = frozenset()  # encounter ids that now keep separation
+# encounter ids that now keep separation (since the direction bands' rescue, 2026-12-19, each
+# by 75-287 m; none of them completes its mission within this tiny model's 1.2 x nominal
+# time + 10 s, which the test does not ask of them)
+PASSING: frozenset[str] = frozenset(f"tiny-s11-{i:06d}" for i in (9, 20, 22, 25, 26, 35, 37))
 
 
 def _seed_index(path: Path) -> tuple[int, int]:

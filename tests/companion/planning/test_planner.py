@@ -156,6 +156,13 @@ def test_direction_bands_rescue_a_search_with_no_way_out():
     assert all(r.feasible for r in rescued)
     pts = first.current.evaluate(np.linspace(0, 1, 400))
     assert pts[:, 1].max() > 50.0  # to the right (east of a northbound course)
+    # VO off (the plain replanner) has no rescue: the bands predict the intruders' motion
+    # (a parked intruder 600 m ahead: the first step stays infeasible, the bands would take it)
+    p = _planner(max_free=1, limits=PlanningLimits(use_vo=False))
+    parked = [Track.level(7, 0.0, 600.0, 0.0, 0.0, 0.0)]
+    results = [p.step(_state(0.1 * k, V * 0.1 * k), parked, 0.1 * k) for k in range(10)]
+    assert not results[0].feasible
+    assert not {"band_base", "band_resolution"} & set().union(*(r.flags for r in results))
 
 
 def test_infeasible_keeps_previous_curve_and_flags_it():
