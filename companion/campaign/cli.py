@@ -1,7 +1,8 @@
 """``swerve campaign run|report``: encounter campaigns (see :mod:`companion.campaign.runner`).
 
 ``run [--model FILE] --count N --seed S --arms A,B --sim kinematic|sitl --workers W
---backend local|ray [--address ADDR] --out DIR [--resume] [--scenarios PATH...]`` draws N
+--backend local|ray [--address ADDR] --out DIR [--resume] [--scenarios PATH...]
+[--worker-memory GB]`` draws N
 encounters from the model (default: the shipped ``mission/encounter_models/default.yaml``),
 or takes the given scenario files, flies each with each arm and appends one row per
 (encounter, arm) to ``DIR/rows.jsonl``; ``report DIR [--against OTHER]`` writes
@@ -40,6 +41,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=int,
         default=os.cpu_count() or 1,
         help="processes (kinematic) or flights at once (sitl); default: CPUs",
+    )
+    run.add_argument(
+        "--worker-memory",
+        type=float,
+        metavar="GB",
+        help="address-space cap per local worker process, GiB; a run that needs more gets an "
+        "error row (default: 80%% of physical memory / workers)",
     )
     run.add_argument("--backend", choices=("local", "ray"), default="local")
     run.add_argument("--address", help="an existing Ray cluster (with --backend ray)")
@@ -98,6 +106,8 @@ def _run(args: argparse.Namespace) -> int:
         return _err("--sim sitl runs on the local machine only (--backend local)")
     if args.speedup <= 0:
         return _err("--speedup must be > 0")
+    if args.worker_memory is not None and args.worker_memory <= 0:
+        return _err("--worker-memory must be > 0 (GiB)")
     try:
         model = None
         if not args.scenarios:
@@ -121,6 +131,7 @@ def _run(args: argparse.Namespace) -> int:
             resume=args.resume,
             quiet=args.quiet,
             speedup=args.speedup,
+            memory_limit=None if args.worker_memory is None else int(args.worker_memory * 2**30),
         )
     except (CampaignError, EncounterModelError) as exc:
         return _err(str(exc))

@@ -5,9 +5,10 @@ Outputs, in the campaign directory: ``campaign.json`` (what was asked), ``encoun
 (every encounter as a scenario file) and ``rows.jsonl`` (:class:`companion.campaign.rows.
 RowFile`), one row written and flushed as each job finishes, in completion order.
 
-Backends: ``local`` — a ``multiprocessing`` pool of ``workers`` processes (spawned, SIGINT
-ignored in the workers, so Ctrl-C reaches only this process, which terminates the pool and
-returns: every row already written is whole); ``ray`` (:mod:`companion.campaign.ray_backend`);
+Backends: ``local`` — a pool of ``workers`` spawned processes (:mod:`companion.campaign.pool`:
+SIGINT ignored in the workers, so Ctrl-C reaches only this process, which terminates them and
+returns, every row already written whole; a worker that dies, e.g. out of memory, costs its
+job an error row, not the campaign); ``ray`` (:mod:`companion.campaign.ray_backend`);
 ``--sim sitl`` runs its own pool of ``swerve demo`` processes
 (:mod:`companion.campaign.sitl`). ``resume`` skips the pairs that already have a row without
 an error. The planner seed of encounter i is drawn from (seed, i), so rows repeat exactly for
@@ -17,8 +18,6 @@ the same model, seed and arms, whatever the backend, worker count or completion 
 from __future__ import annotations
 
 import json
-import multiprocessing
-import signal
 import sys
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
@@ -167,13 +166,17 @@ def plan_jobs(spec: CampaignSpec, *, resume: bool = False) -> tuple[list[Job], i
     return jobs, n_done
 
 
-def _ignore_sigint() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def run_local(jobs: Sequence[Job], workers: int, on_row: Callable[[dict], None]) -> bool:
-    """Run kinematic jobs on a process pool; ``on_row`` for each row as it finishes. False if
-    interrupted (Ctrl-C): the pool is terminated, the rows given so far are all there is."""
+def run_local(
+    jobs: Sequence[Job],
+    workers: int,
+    on_row: Callable[[dict], None],
+    *,
+    memory_limit: int | None = None,
+) -> bool:
+    """Run kinematic jobs in this process (``workers`` 1) or on a pool of ``workers`` spawned
+    processes (:mod:`companion.campaign.pool`: a worker that dies costs its job an error row,
+    each worker's memory is capped); ``on_row`` for each row as it finishes. False if
+    interrupted (Ctrl-C): the workers are terminated, the rows given so far are all there is."""
     if workers <= 1:
         try:
             for job in jobs:
@@ -181,18 +184,10 @@ def run_local(jobs: Sequence[Job], workers: int, on_row: Callable[[dict], None])
         except KeyboardInterrupt:
             return False
         return True
-    ctx = multiprocessing.get_context("spawn")
-    pool = ctx.Pool(workers, initializer=_ignore_sigint)
-    try:
-        for row in pool.imap_unordered(run_job, jobs, chunksize=1):
-            on_row(row)
-    except KeyboardInterrupt:
-        pool.terminate()
-        pool.join()
-        return False
-    pool.close()
-    pool.join()
-    return True
+    from companion.campaign.pool import default_memory_limit, run_pool
+
+    limit = memory_limit if memory_limit is not None else default_memory_limit(workers)
+    return run_pool(jobs, workers, on_row, memory_limit=limit)
 
 
 def _progress(total: int, initial: int, quiet: bool):
@@ -219,6 +214,7 @@ def run_campaign(
     resume: bool = False,
     quiet: bool = False,
     speedup: float = 8.0,
+    memory_limit: int | None = None,
 ) -> tuple[bool, int]:
     """Plan and run a campaign (see the module docstring); (completed, rows written now)."""
     jobs, n_done = plan_jobs(spec, resume=resume)
@@ -248,7 +244,7 @@ def run_campaign(
 
                 ok = run_ray(jobs, on_row, num_cpus=workers, address=address)
             else:
-                ok = run_local(jobs, workers, on_row)
+                ok = run_local(jobs, workers, on_row, memory_limit=memory_limit)
         finally:
             bar.close()
     return ok, written
