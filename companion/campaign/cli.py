@@ -10,7 +10,8 @@ or takes the given scenario files, flies each with each arm and appends one row 
 outcomes agree encounter by encounter with campaign OTHER on the same encounters, e.g. the
 SITL vs the kinematic loop).
 
-Exit codes: 0 done; 1 interrupted (the rows written so far are valid; ``--resume`` goes on);
+Exit codes: 0 done; 1 interrupted by SIGINT (Ctrl-C) or SIGTERM (the rows written so far are
+valid; ``--resume`` goes on);
 2 bad usage or input (a model or scenario file with an error, named with its field).
 """
 
@@ -87,7 +88,21 @@ def _err(msg: str) -> int:
     return 2
 
 
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt  # SIGTERM ends a campaign as Ctrl-C does: whole rows, exit 1
+
+
 def _run(args: argparse.Namespace) -> int:
+    import signal
+
+    before = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        return _run_campaign(args)
+    finally:
+        signal.signal(signal.SIGTERM, before)
+
+
+def _run_campaign(args: argparse.Namespace) -> int:
     from companion.campaign.arms import supported_arms
     from companion.campaign.runner import CampaignError, CampaignSpec, parse_arms, run_campaign
     from mission.encounter_model import EncounterModelError, default_model_path, load_model
@@ -108,6 +123,9 @@ def _run(args: argparse.Namespace) -> int:
         return _err("--speedup must be > 0")
     if args.worker_memory is not None and args.worker_memory <= 0:
         return _err("--worker-memory must be > 0 (GiB)")
+    from companion.process import configure_planner_process
+
+    configure_planner_process()  # BLAS on one thread here too (--workers 1 flies in-process)
     try:
         model = None
         if not args.scenarios:

@@ -10,7 +10,9 @@ naming the exit code or signal, a new worker takes its place and the campaign go
 Each worker's address space is capped (``RLIMIT_AS``, where the platform has it) so a run that
 grows without bound fails with ``MemoryError`` in that run — an error row — long before the
 machine runs out: by default at 80 % of the physical memory shared out among the workers.
-Workers ignore SIGINT: Ctrl-C reaches the parent only, which terminates them and returns.
+Workers ignore SIGINT: Ctrl-C reaches the parent only, which terminates them and returns; a
+worker whose parent is gone (killed outright) exits at once. Workers run BLAS on one thread
+(:func:`companion.process.configure_planner_process`): the workers are the parallelism.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import threading
 import time
 from collections.abc import Callable, Iterable
 from multiprocessing.connection import wait
@@ -51,8 +54,19 @@ def _limit_memory(limit: int | None) -> None:
     resource.setrlimit(resource.RLIMIT_AS, (limit, hard))
 
 
+def _exit_with(sentinel) -> None:
+    wait([sentinel])
+    os._exit(1)
+
+
 def _worker_main(conn, limit: int | None, runner: Runner) -> None:
+    from companion.process import configure_planner_process
+
+    parent = multiprocessing.parent_process()
+    if parent is not None:  # the campaign killed outright: stop now, not after this job
+        threading.Thread(target=_exit_with, args=(parent.sentinel,), daemon=True).start()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    configure_planner_process()  # BLAS on one thread: the workers are the parallelism
     _limit_memory(limit)
     while True:
         try:

@@ -18,6 +18,14 @@ from companion.campaign.rows import Job, run_jobs
 __all__ = ["run_ray"]
 
 
+def _run_batch(jobs: list[Job]) -> list[dict]:
+    """One Ray task: BLAS on one thread (as in the local pool's workers), then the jobs."""
+    from companion.process import configure_planner_process
+
+    configure_planner_process()
+    return run_jobs(jobs)
+
+
 def run_ray(
     jobs: Sequence[Job],
     on_row: Callable[[dict], None],
@@ -40,7 +48,7 @@ def run_ray(
             ray.init(address=address, log_to_driver=False)
         else:
             ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
-    task = ray.remote(num_cpus=1)(run_jobs)
+    task = ray.remote(num_cpus=1)(_run_batch)
     cpus = int(ray.cluster_resources().get("CPU", 1))
     limit = max_in_flight or max(2 * cpus, 1)
     batches = [list(jobs[i : i + batch_size]) for i in range(0, len(jobs), batch_size)]

@@ -32,3 +32,21 @@ def allocates(job):
         return error_row(job, f"MemoryError: {exc}", 0.0)
     del block
     return _row(job)
+
+
+def blas_threads(job):
+    from threadpoolctl import threadpool_info
+
+    row = _row(job)
+    row["blas"] = [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
+    return row
+
+
+def sleeps(job):
+    """Note this worker's pid in the file the job names, then take a minute."""
+    import time
+
+    with open(job.scenario_file, "a") as f:
+        f.write(f"{os.getpid()}\n")
+    time.sleep(60)
+    return _row(job)

@@ -77,6 +77,32 @@ def test_small_campaign_rows_and_report(tmp_path):
 
 
 @pytest.mark.slow
+def test_sigterm_ends_a_campaign_as_ctrl_c_does(tmp_path):
+    out = tmp_path / "camp"
+    cmd = [sys.executable, "-m", "companion", "campaign", "run", "--model", str(TINY),
+           "--count", "6", "--seed", "11", "--arms", "no-vo", "--workers", "2", "--out",
+           str(out), "--quiet"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        rows = out / "rows.jsonl"
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and proc.poll() is None:
+            if rows.exists() and rows.read_bytes().count(b"\n") >= 1:
+                break
+            time.sleep(0.2)
+        proc.terminate()
+        output, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    data = rows.read_bytes()
+    assert data.endswith(b"\n") and all(json.loads(line) for line in data.splitlines())
+    if len(data.splitlines()) < 6:  # not already finished when the signal came
+        assert proc.returncode == 1 and "interrupted" in output, output
+
+
+@pytest.mark.slow
 def test_interrupted_campaign_leaves_whole_rows_and_resume_finishes_it(tmp_path):
     out = tmp_path / "camp"
     cmd = [sys.executable, "-m", "companion", "campaign", "run", "--model", str(TINY),

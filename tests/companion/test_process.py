@@ -29,10 +29,11 @@ def test_importing_the_planner_changes_nothing_process_wide():
 
 def test_configure_limits_blas_to_one_thread_and_sets_the_switch_interval():
     code = (
-        "import sys, numpy; from threadpoolctl import threadpool_info\n"
+        "import sys; from threadpoolctl import threadpool_info\n"
         "from companion.process import configure_planner_process\n"
-        "configure_planner_process(responsive_io=True)\n"
+        "configure_planner_process(responsive_io=True)\n"  # before numpy and scipy are imported
+        "import numpy, scipy.interpolate, scipy.linalg\n"
         "blas = [i['num_threads'] for i in threadpool_info() if i['user_api'] == 'blas']\n"
-        "print(all(n == 1 for n in blas), sys.getswitchinterval())"
+        "print(len(blas) >= 2 and all(n == 1 for n in blas), sys.getswitchinterval())"
     )
-    assert _run(code) == "True 0.001"
+    assert _run(code) == "True 0.001"  # numpy's and scipy's OpenBLAS both limited
