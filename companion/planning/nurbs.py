@@ -43,6 +43,7 @@ __all__ = [
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(10)
 _LENGTH_BUDGET = 1e-10  # summed local error estimates stay below this fraction of the length
 _MAX_ROUNDS = 40
+_MAX_INTERVALS = 2048  # live intervals of the length quadrature (converging ones need a few)
 
 
 @dataclass(frozen=True, eq=False)
@@ -186,7 +187,9 @@ class NurbsCurve:
         Adaptive Gauss-Legendre quadrature of |C'(s)|: each knot span starts as one interval; an
         interval is accepted when the 10-point rule on it agrees with the rule on its two halves
         to within its share of a 1e-10 relative budget, else it is halved (all intervals of a
-        round are evaluated in one batch). Accurate to well below 1e-6 relative.
+        round are evaluated in one batch). Accurate to well below 1e-6 relative. Where rounding
+        noise in |C'| exceeds the budget (a very short span far from the origin) the halving
+        stops at ``_MAX_INTERVALS`` live intervals and their halves' sum is taken.
         """
         a0 = _scalar_parameter(s0, "s0")
         b0 = _scalar_parameter(s1, "s1")
@@ -211,6 +214,11 @@ class NurbsCurve:
             total += float(fine[ok].sum())
             if ok.all():
                 return total
+            if 2 * int((~ok).sum()) > _MAX_INTERVALS:
+                # What is left is rounding noise, not the rule's error (a span 1e-4 wide at
+                # 1e3 m from the origin gives |C'| to ~1e-9 only): halving cannot meet the
+                # budget and would double the work each round. The halves' sum stands.
+                return total + float(fine[~ok].sum())
             a, b, mid = a[~ok], b[~ok], mid[~ok]
             a, b = np.concatenate([a, mid]), np.concatenate([mid, b])
         return total + float(self._gauss(a, b).sum())

@@ -210,3 +210,35 @@ def test_cusp_length_and_curvature():
     assert curve.length(0.0, 0.5) == pytest.approx(10.0, rel=1e-12)
     assert curve.curvature(0.5) == math.inf
     np.testing.assert_allclose(curve.curvature([0.2, 0.8]), 0.0, atol=1e-12)
+
+
+def test_length_of_a_short_span_far_from_the_origin_stops_at_the_rounding_noise(monkeypatch):
+    # A piece a planner cut left: its first span is 8e-5 wide and 1e-4 m long, 2.4 km from the
+    # origin, where |C'| is good to ~1e-9 only. The halving never met the 1e-10 budget and
+    # doubled its intervals each round until a campaign worker ran out of memory.
+    points = [[1353.5882330805525, 1945.5653673417776], [1353.5882827543785, 1945.565403743215],
+              [1354.2059953329556, 1946.0180692365388], [1354.8242378780626, 1946.4713986040692],
+              [1355.4428515688228, 1946.925263702581]]  # fmt: skip
+    knots = [0.0, 0.0, 0.0, 0.0, 8.041576459799348e-05, 1.0, 1.0, 1.0, 1.0]
+    curve = NurbsCurve(np.array(points), None, 3, knots)
+    nodes = 0
+    gauss = NurbsCurve._gauss
+
+    def counted(self, a, b):
+        nonlocal nodes
+        nodes += 10 * len(a)
+        assert nodes < 1_000_000, "the quadrature keeps halving"  # fail, don't eat the memory
+        return gauss(self, a, b)
+
+    monkeypatch.setattr(NurbsCurve, "_gauss", counted)
+    length = curve.length()
+
+    def speed(s):
+        d = curve.derivative(s, 1).reshape(-1)
+        return float(d @ d) ** 0.5
+
+    u = knots[4]
+    first, _ = integrate.quad(speed, 0.0, u, epsabs=0, epsrel=1e-9, limit=200)
+    rest, _ = integrate.quad(speed, u, 1.0, epsabs=0, epsrel=1e-12)
+    assert length == pytest.approx(first + rest, rel=1e-9)
+    assert curve.length(0.0, u) == pytest.approx(first, rel=1e-6)
