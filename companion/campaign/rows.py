@@ -91,6 +91,24 @@ def error_row(job: Job, message: str, wall_s: float) -> dict:
     return row
 
 
+def describe_error(exc: BaseException) -> str:
+    """``Type: message (at file:line in function)``, the place being the innermost frame of
+    Swerve's own code (else the innermost frame): where to look when a replay reproduces it."""
+    import traceback
+
+    frames = traceback.extract_tb(exc.__traceback__)
+    root = Path(__file__).resolve().parents[2]  # the checkout, or site-packages
+    packages = [root / p for p in ("companion", "mission", "fdm")]
+    own = [f for f in frames if any(Path(f.filename).resolve().is_relative_to(p) for p in packages)]
+    where = ""
+    if own or frames:
+        f = (own or frames)[-1]
+        path = Path(f.filename).resolve()
+        name = path.relative_to(root) if path.is_relative_to(root) else path.name
+        where = f" (at {name}:{f.lineno} in {f.name})"
+    return f"{type(exc).__name__}: {exc}{where}"
+
+
 def run_job(job: Job) -> dict:
     """Fly one kinematic job; its row (an ``error`` row if the run raised)."""
     from companion.campaign.arms import fly_kinematic
@@ -102,7 +120,7 @@ def run_job(job: Job) -> dict:
         scenario = parse_scenario_text(job.scenario_text, job.scenario_file, base)
         out = fly_kinematic(scenario, job.arm, job.run_seed)
     except Exception as exc:  # noqa: BLE001 - recorded in the row, the campaign goes on
-        return error_row(job, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
+        return error_row(job, describe_error(exc), time.perf_counter() - t0)
     return outcome_row(
         job, out.summary, out.replan_ms, out.max_deviation_m, time.perf_counter() - t0
     )

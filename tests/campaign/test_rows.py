@@ -89,3 +89,15 @@ def test_bad_model_field_exits_2_naming_file_and_field(tmp_path, capsys):
     assert code == 2
     err = capsys.readouterr().err
     assert "bad.yaml: traffic.speed_m_s: min 95 > max 45" in err
+
+
+def test_an_error_row_says_where_in_swerve_it_was_raised():
+    from companion.campaign.rows import describe_error
+    from companion.planning.basis import check_degree
+
+    try:
+        check_degree(0)
+    except ValueError as exc:
+        text = describe_error(exc)
+    assert text.startswith("ValueError: degree must be >= 1, got 0 (at ")
+    assert "companion/planning/basis.py:" in text and text.endswith(" in check_degree)")
