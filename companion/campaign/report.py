@@ -97,6 +97,7 @@ def _plot(path: Path, rows: list[dict], summary: list[dict], arms: list[str], cf
     import numpy as np
 
     fig, ax = plt.subplots(1, 3, figsize=(16, 5))
+    colour = {arm: f"C{i}" for i, arm in enumerate(arms)}  # one colour per arm in every panel
     alls = [s for s in summary if s["class"] == "all"]
     x = np.arange(len(alls))
     rate = np.array([100 * (s["los"]["rate"] or 0.0) for s in alls])
@@ -118,12 +119,16 @@ def _plot(path: Path, rows: list[dict], summary: list[dict], arms: list[str], cf
             ]
         )
         if sep.size:
-            ax[1].step(sep, np.arange(1, sep.size + 1) / sep.size, where="post", label=arm)
-    ax[1].axvline(r_safe, color="r", ls="--", lw=1, label=f"R_safe {r_safe:g} m")
+            ax[1].step(
+                sep, np.arange(1, sep.size + 1) / sep.size, where="post", label=arm,
+                color=colour[arm],
+            )  # fmt: skip
+    ax[1].axvline(r_safe, color="k", ls="--", lw=1, label=f"R_safe {r_safe:g} m")
     ax[1].axvline(
-        cfg.nmac_radius_m, color="m", ls=":", lw=1, label=f"NMAC-like {cfg.nmac_radius_m:g} m"
+        cfg.nmac_radius_m, color="0.5", ls=":", lw=1, label=f"NMAC-like {cfg.nmac_radius_m:g} m"
     )
     ax[1].set_xscale("symlog", linthresh=10.0)
+    ax[1].set_xlim(left=0.0)  # distances: no negative decade
     ax[1].set_xlabel("closest approach (m)")
     ax[1].set_ylabel("fraction of encounters")
     ax[1].set_title("closest approach per arm (ECDF)")
@@ -148,9 +153,9 @@ def _plot(path: Path, rows: list[dict], summary: list[dict], arms: list[str], cf
                 pts.append((bx, r["min_separation_m"]))
         if pts:
             p = np.array(pts)
-            ax[2].scatter(p[:, 0], p[:, 1], s=10, alpha=0.6, label=arm)
-    ax[2].axhline(r_safe, color="r", ls="--", lw=1)
-    ax[2].axvline(r_safe, color="r", ls="--", lw=1)
+            ax[2].scatter(p[:, 0], p[:, 1], s=10, alpha=0.6, label=arm, color=colour[arm])
+    ax[2].axhline(r_safe, color="k", ls="--", lw=1)
+    ax[2].axvline(r_safe, color="k", ls="--", lw=1)
     ax[2].set_xlabel(xlabel)
     ax[2].set_ylabel("mitigated closest approach (m)")
     ax[2].set_title("per encounter: unmitigated vs mitigated")
