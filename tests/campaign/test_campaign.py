@@ -76,35 +76,8 @@ def test_small_campaign_rows_and_report(tmp_path):
     assert sw["los"]["k"] == swerve_los and sw["los"]["n"] == SMALL
 
 
-@pytest.mark.slow
-def test_sigterm_ends_a_campaign_as_ctrl_c_does(tmp_path):
-    out = tmp_path / "camp"
-    cmd = [sys.executable, "-m", "companion", "campaign", "run", "--model", str(TINY),
-           "--count", "6", "--seed", "11", "--arms", "no-vo", "--workers", "2", "--out",
-           str(out), "--quiet"]  # fmt: skip
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
-        rows = out / "rows.jsonl"
-        deadline = time.monotonic() + 300
-        while time.monotonic() < deadline and proc.poll() is None:
-            if rows.exists() and rows.read_bytes().count(b"\n") >= 1:
-                break
-            time.sleep(0.2)
-        proc.terminate()
-        output, _ = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    data = rows.read_bytes()
-    assert data.endswith(b"\n") and all(json.loads(line) for line in data.splitlines())
-    if len(data.splitlines()) < 6:  # not already finished when the signal came
-        assert proc.returncode == 1 and "interrupted" in output, output
-
-
-@pytest.mark.slow
-def test_interrupted_campaign_leaves_whole_rows_and_resume_finishes_it(tmp_path):
-    out = tmp_path / "camp"
+def _signal_after_first_row(out: Path, signum: int) -> tuple[int, str]:
+    """Start a 6-encounter campaign, send ``signum`` once its first row is out; (rc, output)."""
     cmd = [sys.executable, "-m", "companion", "campaign", "run", "--model", str(TINY),
            "--count", "6", "--seed", "11", "--arms", "no-vo", "--workers", "2", "--out",
            str(out), "--quiet"]  # fmt: skip
@@ -117,16 +90,33 @@ def test_interrupted_campaign_leaves_whole_rows_and_resume_finishes_it(tmp_path)
             if rows.exists() and rows.read_bytes().count(b"\n") >= 1:
                 break
             time.sleep(0.2)
-        os.kill(proc.pid, signal.SIGINT)
+        os.kill(proc.pid, signum)
         output, _ = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+    return proc.returncode, output
+
+
+@pytest.mark.slow
+def test_sigterm_ends_a_campaign_as_ctrl_c_does(tmp_path):
+    out = tmp_path / "camp"
+    rc, output = _signal_after_first_row(out, signal.SIGTERM)
+    data = (out / "rows.jsonl").read_bytes()
+    assert data.endswith(b"\n") and all(json.loads(line) for line in data.splitlines())
+    if len(data.splitlines()) < 6:  # not already finished when the signal came
+        assert rc == 1 and "interrupted" in output, output
+
+
+@pytest.mark.slow
+def test_interrupted_campaign_leaves_whole_rows_and_resume_finishes_it(tmp_path):
+    out = tmp_path / "camp"
+    rc, output = _signal_after_first_row(out, signal.SIGINT)
     data = (out / "rows.jsonl").read_bytes()
     assert data.endswith(b"\n")
     partial = [json.loads(line) for line in data.splitlines()]
-    if proc.returncode == 1:
+    if rc == 1:
         assert "interrupted" in output and 1 <= len(partial) < 6
     assert _run(out, 6, ("no-vo",), "--resume", "--workers", "2") == 0
     rows = RowFile(out / "rows.jsonl").read()
