@@ -210,9 +210,6 @@ def measure(
 def run(quick: bool = False, scenarios: Sequence[object] | None = None) -> dict:
     """The bench: :func:`measure` on ``scenarios`` (default: :func:`default_sample`); quick:
     two encounters, 20 s each (plumbing only)."""
-    from companion.process import configure_planner_process
-
-    configure_planner_process()
     kw = {}
     if scenarios is None:
         scenarios = default_sample(0 if quick else RANDOM_COUNT)

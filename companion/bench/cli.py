@@ -75,6 +75,10 @@ def run(args: argparse.Namespace) -> int:
         except (ScenarioError, OSError) as exc:
             print(f"swerve bench: {exc}", file=sys.stderr)
             return 2
+    if args.which == "campaign":  # BLAS on one thread, as in a campaign's workers
+        from companion.process import configure_planner_process
+
+        configure_planner_process()
     result = module.run(quick=args.quick, **extra)
     if args.json:
         print(json.dumps(result, sort_keys=True))

@@ -123,9 +123,6 @@ def _run_campaign(args: argparse.Namespace) -> int:
         return _err("--speedup must be > 0")
     if args.worker_memory is not None and args.worker_memory <= 0:
         return _err("--worker-memory must be > 0 (GiB)")
-    from companion.process import configure_planner_process
-
-    configure_planner_process()  # BLAS on one thread here too (--workers 1 flies in-process)
     try:
         model = None
         if not args.scenarios:

@@ -5,14 +5,15 @@ Outputs, in the campaign directory: ``campaign.json`` (what was asked), ``encoun
 (every encounter as a scenario file) and ``rows.jsonl`` (:class:`companion.campaign.rows.
 RowFile`), one row written and flushed as each job finishes, in completion order.
 
-Backends: ``local`` — a pool of ``workers`` spawned processes (:mod:`companion.campaign.pool`:
-SIGINT ignored in the workers, so Ctrl-C reaches only this process, which terminates them and
-returns, every row already written whole; a worker that dies, e.g. out of memory, costs its
-job an error row, not the campaign); ``ray`` (:mod:`companion.campaign.ray_backend`);
-``--sim sitl`` runs its own pool of ``swerve demo`` processes
-(:mod:`companion.campaign.sitl`). ``resume`` skips the pairs that already have a row without
-an error. The planner seed of encounter i is drawn from (seed, i), so rows repeat exactly for
-the same model, seed and arms, whatever the backend, worker count or completion order.
+Backends: ``local`` — a pool of ``workers`` spawned processes, one included
+(:mod:`companion.campaign.pool`: SIGINT ignored in the workers, so Ctrl-C reaches only this
+process, which terminates them and returns, every row already written whole; a worker that
+dies, e.g. out of memory, costs its job an error row, not the campaign); ``ray``
+(:mod:`companion.campaign.ray_backend`); ``--sim sitl`` runs its own pool of ``swerve demo``
+processes (:mod:`companion.campaign.sitl`). ``resume`` skips the pairs that already have a
+row without an error. The planner seed of encounter i is drawn from (seed, i), so rows repeat
+exactly for the same model, seed and arms, whatever the backend, worker count or completion
+order.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from companion.campaign.rows import Job, RowFile, run_job
+from companion.campaign.rows import Job, RowFile
 
 __all__ = ["CampaignSpec", "CampaignError", "plan_jobs", "run_campaign", "run_local"]
 
@@ -173,17 +174,12 @@ def run_local(
     *,
     memory_limit: int | None = None,
 ) -> bool:
-    """Run kinematic jobs in this process (``workers`` 1) or on a pool of ``workers`` spawned
-    processes (:mod:`companion.campaign.pool`: a worker that dies costs its job an error row,
-    each worker's memory is capped); ``on_row`` for each row as it finishes. False if
-    interrupted (Ctrl-C): the workers are terminated, the rows given so far are all there is."""
-    if workers <= 1:
-        try:
-            for job in jobs:
-                on_row(run_job(job))
-        except KeyboardInterrupt:
-            return False
-        return True
+    """Run kinematic jobs on a pool of ``workers`` spawned processes, one included
+    (:mod:`companion.campaign.pool`: a worker that dies costs its job an error row, each
+    worker's memory is capped, BLAS runs on one thread there, so the rows are the same for any
+    worker count and this process's settings are left alone); ``on_row`` for each row as it
+    finishes. False if interrupted (Ctrl-C): the workers are terminated, the rows given so far
+    are all there is."""
     from companion.campaign.pool import default_memory_limit, run_pool
 
     limit = memory_limit if memory_limit is not None else default_memory_limit(workers)

@@ -218,6 +218,10 @@ def plan_leg(
         dp_bound_m=max(chord, 500.0),
         zone_margin_m=limits.zone_margin_m + 5.0,
         kappa_plan_fraction=0.97 * limits.kappa_plan_fraction,
+        # no traffic offline, so nothing to rank zones before: weighting them only moved the
+        # search to other optima (crowded's leg 1 went round a zone the other way, away from
+        # the traffic the scenario was drawn for)
+        zone_weight=1.0,
     )
     problem = CurveProblem(
         base,

@@ -23,20 +23,26 @@ def test_builtin_scenario_is_flown_at_its_altitude_and_scored_under_the_sitl_hea
 
 @pytest.mark.slow
 def test_builtin_scenario_runs_and_ignores_traffic_outside_the_vertical_band():
-    # crowded's HIGH1 crosses leg 1 80 m above us around t = 30 s
+    # crowded's HIGH1 crosses leg 1 80 m above the mission as planned around t = 30 s
     sc = load_builtin("crowded")
-    r = run_scenario(sc, use_vo=True, duration_s=35.0)
     high = [t.icao for t in sc.traffic if t.callsign == "HIGH1"]
-    assert high and high[0] not in r.intruders_m  # outside the 30 m band: never sensed
-    truth = r.truth.intruders[high[0]]  # but in the truth log, at its own altitude
-    own = r.truth.own_ned[truth.sample_index]
-    assert np.allclose(own[:, 2], -sc.altitude_m)
-    assert np.all(np.abs(truth.ned_m[:, 2] - own[:, 2]) > sc.separation_band_m)
-    horizontal = np.hypot(*(truth.ned_m[:, :2] - own[:, :2]).T)
-    assert horizontal.min() < sc.aircraft.safe_radius_m  # overflown, and scoring agrees:
+    assert high
+    r = run_scenario(sc, use_vo=True, duration_s=35.0)
+    assert high[0] not in r.intruders_m  # outside the 30 m band: never sensed
+    assert high[0] in r.truth.intruders  # but in the truth log
     assert r.replans == 351 and r.losses_of_separation == 0
     assert r.min_separation_m is None or r.min_separation_m > sc.aircraft.safe_radius_m
     assert np.allclose(r.own_m[0], [sc.mission[0].north_m, sc.mission[0].east_m])
+    # the mission as planned (the avoiding flight may pass elsewhere) is overflown by it, and
+    # scoring agrees that is no loss of separation
+    plain = run_scenario(sc, arm="unmitigated", duration_s=35.0)
+    truth = plain.truth.intruders[high[0]]  # at its own altitude
+    own = plain.truth.own_ned[truth.sample_index]
+    assert np.allclose(own[:, 2], -sc.altitude_m)
+    assert np.all(np.abs(truth.ned_m[:, 2] - own[:, 2]) > sc.separation_band_m)
+    horizontal = np.hypot(*(truth.ned_m[:, :2] - own[:, :2]).T)
+    assert horizontal.min() < sc.aircraft.safe_radius_m
+    assert plain.losses_of_separation == 0  # (nobody else comes near in these 35 s)
 
 
 @pytest.mark.slow
