@@ -76,13 +76,19 @@ def test_small_campaign_rows_and_report(tmp_path):
     assert sw["los"]["k"] == swerve_los and sw["los"]["n"] == SMALL
 
 
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _signal_after_first_row(out: Path, signum: int) -> tuple[int, str]:
     """Start a 6-encounter campaign, send ``signum`` once its first row is out; (rc, output)."""
     cmd = [sys.executable, "-m", "companion", "campaign", "run", "--model", str(TINY),
            "--count", "6", "--seed", "11", "--arms", "no-vo", "--workers", "2", "--out",
            str(out), "--quiet"]  # fmt: skip
+    # SIGINT as a terminal gives it, even if this run was started in the background (SIGINT
+    # ignored, and an ignored signal is inherited)
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            start_new_session=True)  # fmt: skip
+                            start_new_session=True, preexec_fn=_default_sigint)  # fmt: skip
     try:
         deadline = time.monotonic() + 300
         rows = out / "rows.jsonl"

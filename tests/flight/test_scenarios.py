@@ -139,6 +139,9 @@ def test_interrupted_demo_leaves_no_process_and_a_valid_shorter_summary(tmp_path
         stderr=subprocess.STDOUT,
         text=True,
         start_new_session=True,
+        # a shell that started this run in the background had SIGINT ignored, and an ignored
+        # signal is inherited: the demo would never see the Ctrl-C this test sends
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
         deadline = time.monotonic() + 90.0
