@@ -97,6 +97,7 @@ class _Worker:
         child.close()
         self.job: Job | None = None
         self.t0 = 0.0
+        self.eof = False  # its end of the pipe closed: the process is ending
 
     def give(self, job: Job) -> None:
         self.job, self.t0 = job, time.perf_counter()
@@ -108,7 +109,7 @@ class _Worker:
             if self.conn.poll():
                 return self.conn.recv()
         except (EOFError, OSError):
-            pass
+            self.eof = True
         return None
 
     def stop(self, *, kill: bool = False) -> None:
@@ -161,8 +162,8 @@ def run_pool(
                 if row is not None:
                     on_row(row)
                     feed(w)
-                elif not w.proc.is_alive():
-                    w.proc.join()
+                elif w.eof or not w.proc.is_alive():
+                    w.proc.join()  # (after EOF it is ending: no spinning on a ready pipe)
                     on_row(error_row(w.job, _death(w.proc.exitcode), time.perf_counter() - w.t0))
                     w.conn.close()
                     pool[i] = w = _Worker(ctx, memory_limit, runner)
