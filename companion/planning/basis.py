@@ -18,7 +18,8 @@ from __future__ import annotations
 import threading
 
 import numpy as np
-from scipy.interpolate import BSpline
+
+from companion.planning.kernels import basis_band
 
 __all__ = [
     "SampledBasis",
@@ -122,13 +123,28 @@ def basis_matrices(degree: int, knots: np.ndarray, s: np.ndarray, max_order: int
 
     ``out[k, j, i]`` is the k-th derivative of N_{i,p} at ``s[j]``, n = len(knots) - degree - 1.
     ``knots`` and ``s`` (shape (m,)) are assumed validated; orders above ``degree`` are zero.
-    The B-spline recursion itself is scipy's compiled de Boor evaluation
-    (:class:`scipy.interpolate.BSpline` with identity coefficients: column i is N_{i,p}).
+    The band of :func:`companion.planning.kernels.basis_band` (compiled Cox-de Boor), spread
+    over the n columns; the tests hold it to scipy's BSpline with identity coefficients.
     """
-    s = np.asarray(s, dtype=float).reshape(-1)
-    n_ctrl = knots.shape[0] - degree - 1
-    spline = BSpline(knots, np.eye(n_ctrl), degree, extrapolate=False)
-    return np.stack([spline(s, nu=k) for k in range(max_order + 1)])
+    first, values = basis_band_of(degree, knots, s, max_order)
+    return dense_from_band(first, values, knots.shape[0] - degree - 1)
+
+
+def basis_band_of(
+    degree: int, knots: np.ndarray, s: np.ndarray, max_order: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`companion.planning.kernels.basis_band` on validated ``knots`` and ``s`` (m,)."""
+    s = np.ascontiguousarray(np.asarray(s, dtype=float).reshape(-1))
+    return basis_band(int(degree), np.ascontiguousarray(knots, dtype=float), s, int(max_order))
+
+
+def dense_from_band(first: np.ndarray, values: np.ndarray, n_ctrl: int) -> np.ndarray:
+    """(orders, m, n_ctrl) with the band ``values`` (orders, m, width) at columns first[j]..."""
+    orders, m, width = values.shape
+    out = np.zeros((orders, m, n_ctrl))
+    cols = first[:, None] + np.arange(width)[None, :]
+    np.put_along_axis(out, np.broadcast_to(cols, (orders, m, width)), values, axis=2)
+    return out
 
 
 def rational_derivatives(homogeneous: np.ndarray) -> list[np.ndarray]:
@@ -190,7 +206,8 @@ class SampledBasis:
     and ``s`` (m,) in [0, 1] precomputes the (m, n) matrices of basis values and first and second
     derivatives once. :meth:`evaluate` then maps a population of control polygons to rational
     points and derivatives with one matrix product. Attributes: ``degree``, ``knots``, ``s``,
-    ``n_ctrl``, ``matrices`` (3, m, n) (all read-only).
+    ``n_ctrl``, ``matrices`` (3, m, n), ``band`` (first column (m,), values (3, m, degree
+    + 1)) (all read-only).
 
     The three returned arrays are fresh (later calls never overwrite them) but are strided views
     of one block laid out (3, m, d, N); use ``np.ascontiguousarray`` if a consumer needs C order.
@@ -217,7 +234,11 @@ class SampledBasis:
         s_arr.setflags(write=False)
         self.s = s_arr
         self.n_ctrl = n_ctrl
-        mats = basis_matrices(degree, self.knots, s_arr, 2)
+        first, band = basis_band_of(degree, self.knots, s_arr, 2)
+        first.setflags(write=False)
+        band.setflags(write=False)
+        self.band = (first, band)  # (m,) first non-zero column, (3, m, degree + 1) its values
+        mats = dense_from_band(first, band, n_ctrl)
         mats.setflags(write=False)
         self.matrices = mats
         # Stacked (3m, n) for one GEMM over the whole population.

@@ -81,6 +81,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from companion.planning.basis import SampledBasis, curvature_from_derivatives
+from companion.planning.kernels import evaluate_population
 from companion.planning.nurbs import NurbsCurve
 from mission.zones import ZoneSet
 
@@ -223,7 +224,8 @@ def traffic_violation(
 
 
 def _aggregate(v: np.ndarray) -> np.ndarray:
-    """(N, ...) violations -> (N,): sum of positives if any, else the max (<= 0)."""
+    """(N, ...) violations -> (N,): sum of positives if any, else the max (<= 0); -1 where
+    nothing is checked (no samples, or all -inf); +inf where a value is NaN (undefined)."""
     flat = v.reshape(v.shape[0], -1)
     if flat.shape[1] == 0:
         return np.full(v.shape[0], -1.0)
@@ -231,7 +233,7 @@ def _aggregate(v: np.ndarray) -> np.ndarray:
     mx = flat.max(axis=1)
     mx = np.where(np.isfinite(mx), mx, -1.0)
     out = np.where(pos > 0.0, pos, np.minimum(mx, 0.0))
-    return np.where(np.isnan(out), np.inf, out)
+    return np.where(np.isnan(pos), np.inf, out)
 
 
 class CurveProblem:
@@ -366,13 +368,7 @@ class CurveProblem:
         f = length + lim.dp_weight * np.sqrt((dp * dp).sum(axis=1))
         g_kappa = 100.0 * (kappa / lim.kappa_plan_per_m - 1.0)
         if len(self.zones):
-            g_zone = (
-                lim.safe_radius_m
-                + lim.zone_margin_m
-                - self.zones.signed_distance(
-                    pts, within_m=lim.safe_radius_m + lim.zone_margin_m + 1.0
-                )
-            )
+            g_zone = self._zone_violation(pts)
         else:
             g_zone = np.zeros((X.shape[0], 0))
         g_vo = self._traffic(pts, d1, arc)
@@ -392,17 +388,82 @@ class CurveProblem:
         idx = self.vo_idx
         return traffic_violation(pts[:, idx], d1[:, idx], arc[:, idx], self.intruders, self.limits)
 
+    def _kernel_args(self) -> tuple:
+        """The arrays :func:`~companion.planning.kernels.evaluate_population` takes besides X,
+        built at the first evaluation (many problems are built and never searched)."""
+        args = self.__dict__.get("_kernel_cache")
+        if args is None:
+            lim = self.limits
+            first, band = self.basis.band
+            start = np.zeros(5)
+            if self.has_start:
+                start[:] = (1.0, *self.s_pt, *self.d_start)
+            goal = np.zeros(5)
+            if self.has_goal:
+                goal[:] = (1.0, *self.g_pt, *self.d_goal)
+            traffic_idx = self.vo_idx if lim.use_vo else np.arange(self.geo_idx.size)
+            params = np.array(
+                [
+                    lim.airspeed_m_s,
+                    lim.kappa_plan_per_m,
+                    lim.dp_weight,
+                    float(lim.use_vo),
+                    lim.horizon_s,
+                    float(lim.vo_remaining_horizon),
+                    lim.vo_min_horizon_s,
+                    lim.vo_max_horizon_s,
+                    float(lim.vo_whole_path),
+                ]
+            )
+            intr = self.intruders
+            args = (
+                self.P0,
+                np.ascontiguousarray(self.w0),
+                np.ascontiguousarray(self.free_idx, dtype=np.int64),
+                start,
+                goal,
+                first,
+                band,
+                np.ascontiguousarray(self.geo_idx, dtype=np.int64),
+                np.ascontiguousarray(traffic_idx, dtype=np.int64),
+                np.ascontiguousarray(intr.pos_m, dtype=float).reshape(-1, 2),
+                np.ascontiguousarray(intr.vel_m_s, dtype=float).reshape(-1, 2),
+                np.ascontiguousarray(intr.radius_m, dtype=float).reshape(-1),
+                params,
+            )
+            self.__dict__["_kernel_cache"] = args
+        return args
+
     def evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``fun`` for lshade_cop: X (N, D) -> f (N,), g (N, 4) (curvature, zones, traffic,
-        length)."""
+        length). One compiled pass per population (:mod:`companion.planning.kernels`); the
+        no-fly distance in numpy on its geometry points. :meth:`evaluate_numpy` is the same
+        in numpy (the reference)."""
+        X = np.ascontiguousarray(np.atleast_2d(np.asarray(X, dtype=float)))
+        f, gk, gv, length, pts = evaluate_population(X, *self._kernel_args())
+        if len(self.zones):
+            gz = _aggregate(self._zone_violation(pts))
+        else:
+            gz = np.full(X.shape[0], -1.0)
+        return self._assemble(f, gk, gz, gv, length)
+
+    def evaluate_numpy(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`evaluate` term by term in numpy (reference for the compiled kernel)."""
         f, gk, gz, gv, _, length = self._terms(X)
+        return self._assemble(f, _aggregate(gk), _aggregate(gz), _aggregate(gv), length)
+
+    def _assemble(self, f, g_kappa, g_zone, g_traffic, length):
         g_len = self._length_violation(length)
-        g_zone = _aggregate(gz)
         if self.limits.zone_weight != 1.0:
             g_zone = np.where(g_zone > 0.0, self.limits.zone_weight * g_zone, g_zone)
-        g = np.stack([_aggregate(gk), g_zone, _aggregate(gv), g_len], axis=1)
+        g = np.stack([g_kappa, g_zone, g_traffic, g_len], axis=1)
         f = np.where(np.isfinite(f), f, np.inf)
         return f, g
+
+    def _zone_violation(self, pts: np.ndarray) -> np.ndarray:
+        lim = self.limits
+        inflate = lim.safe_radius_m + lim.zone_margin_m
+        return inflate - self.zones.signed_distance(pts, within_m=inflate + 1.0)
 
     def report(self, x: np.ndarray) -> dict:
         """Figures for one decision vector: length, max kappa, min zone clearance, violation."""

@@ -127,3 +127,21 @@ def test_sampled_basis_attributes_are_read_only():
         basis.matrices[0, 0, 0] = 1.0
     curve = NurbsCurve(np.ones((6, 2)) * np.arange(6)[:, None], degree=3)
     np.testing.assert_array_equal(curve.sampled_basis([0.0, 0.5, 1.0]).matrices, basis.matrices)
+
+
+def test_basis_band_matches_scipy_on_uneven_and_repeated_knots():
+    """The compiled band (``basis_matrices``' source) at samples anywhere, knots included,
+    with repeated interior knots: scipy's BSpline is the oracle."""
+    rng = np.random.default_rng(11)
+    for trial in range(120):
+        p = int(rng.integers(1, 6))
+        n = int(rng.integers(p + 1, 16))
+        inner = np.sort(rng.random(n - p - 1))
+        if trial % 3 == 0 and inner.size > 1:
+            inner[1] = inner[0]
+        knots = np.concatenate([np.zeros(p + 1), inner, np.ones(p + 1)])
+        s = np.concatenate([rng.random(40), [0.0, 1.0], inner])
+        mats = basis_matrices(p, knots, s, 2)
+        spline = BSpline(knots, np.eye(n), p, extrapolate=False)
+        for k in range(3):
+            np.testing.assert_allclose(mats[k], spline(s, nu=k), rtol=1e-9, atol=1e-9)

@@ -246,3 +246,64 @@ def test_length_cap_bounds_how_far_a_curve_may_wander():
     assert p.evaluate(x[None])[1][0, 3] == pytest.approx(0.1 * (rep["length_m"] - p.length_cap_m))
     # without a goal pose (an offline leg being built) there is no cap
     assert not np.isfinite(CurveProblem(tail, LIM).length_cap_m)
+
+
+def _kernel_cases(curved_tail):
+    """Problems covering every branch of the compiled evaluation: start and goal handles,
+    zones, intruders with VO on and off, the VO window options, no intruders."""
+    _, _, tail = curved_tail
+    zones = ZoneSet.from_specs(
+        [
+            ("circle", 700.0, 300.0, 120.0),
+            ("polygon", [(1100.0, 500.0), (1250.0, 520.0), (1200.0, 700.0)]),
+        ]
+    )
+    intr = _intruders([[400.0, 250.0], [900.0, 100.0]], [[-20.0, 5.0], [0.0, 30.0]])
+    leg = straight_leg(np.zeros(2), 0.3, np.array([1200.0, 900.0]), 0.9, LIM.min_turn_radius_m)
+    lims = [
+        LIM,
+        PlanningLimits(use_vo=False),
+        PlanningLimits(vo_whole_path=True),
+        PlanningLimits(vo_remaining_horizon=False),
+    ]
+    for lim in lims:
+        yield CurveProblem(tail, lim, goal_pose=GOAL, max_free=6, zones=zones, intruders=intr)
+        yield CurveProblem(tail, lim, goal_pose=GOAL, intruders=intr)
+    yield CurveProblem(tail, LIM, goal_pose=GOAL, max_free=6)
+    yield CurveProblem(
+        leg,
+        LIM,
+        start_pose=(np.zeros(2), 0.3),
+        goal_pose=(np.array([1200.0, 900.0]), 0.9),
+        zones=zones,
+        intruders=intr,
+    )
+
+
+def test_compiled_evaluation_matches_the_numpy_reference(curved_tail):
+    """The fused kernel (``evaluate``) against the term-by-term numpy (``evaluate_numpy``),
+    on candidates from gentle to wild (cusps and loops included)."""
+    n_cases = 0
+    for case, p in enumerate(_kernel_cases(curved_tail)):
+        for j, scale in enumerate((5.0, 60.0, 400.0)):
+            X = _random_candidates(p, 25, 100 * case + j, scale_m=scale)
+            f1, g1 = p.evaluate(X)
+            f2, g2 = p.evaluate_numpy(X)
+            np.testing.assert_allclose(f1, f2, rtol=1e-10, atol=1e-8)
+            np.testing.assert_array_equal(np.isfinite(g1), np.isfinite(g2))
+            fin = np.isfinite(g2)
+            np.testing.assert_allclose(g1[fin], g2[fin], rtol=1e-8, atol=1e-6)
+            assert np.array_equal(g1 > 0.0, g2 > 0.0)
+            n_cases += 1
+    assert n_cases == 30
+
+
+def test_undefined_samples_count_as_violations():
+    """NaN margins (a degenerate curve) aggregate to +inf in both implementations."""
+    from companion.planning.kernels import aggregate_rows
+    from companion.planning.problem import _aggregate
+
+    v = np.array([[-3.0, np.nan, -1.0], [-3.0, -2.0, -np.inf], [-np.inf, -np.inf, -np.inf]])
+    expect = [np.inf, -2.0, -1.0]
+    np.testing.assert_array_equal(_aggregate(v), expect)
+    np.testing.assert_array_equal(aggregate_rows(v), expect)
