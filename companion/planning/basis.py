@@ -15,6 +15,7 @@ ones); ``s = 1`` belongs to the last non-empty span, so every curve is defined a
 
 from __future__ import annotations
 
+import functools
 import threading
 
 import numpy as np
@@ -238,12 +239,32 @@ class SampledBasis:
         first.setflags(write=False)
         band.setflags(write=False)
         self.band = (first, band)  # (m,) first non-zero column, (3, m, degree + 1) its values
-        mats = dense_from_band(first, band, n_ctrl)
-        mats.setflags(write=False)
-        self.matrices = mats
-        # Stacked (3m, n) for one GEMM over the whole population.
-        self._stacked = np.ascontiguousarray(mats.reshape(3 * s_arr.size, n_ctrl))
         self._local = threading.local()
+
+    @functools.cached_property
+    def matrices(self) -> np.ndarray:
+        """(3, m, n) dense basis values and derivatives (built at first use: the planner's
+        problems mostly use the band)."""
+        mats = dense_from_band(*self.band, self.n_ctrl)
+        mats.setflags(write=False)
+        return mats
+
+    @functools.cached_property
+    def _stacked(self) -> np.ndarray:
+        """(3m, n) for one GEMM over the whole population."""
+        return np.ascontiguousarray(self.matrices.reshape(3 * self.n_samples, self.n_ctrl))
+
+    def points(self, control_points: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """The points (m, d) of one curve (control points (n, d), weights (n,), trusted) at
+        the samples, from the band."""
+        first, band = self.band
+        cols = first[:, None] + np.arange(band.shape[2])[None, :]  # (m, width)
+        w = np.asarray(weights, dtype=float)
+        hw = band[0] * w[cols]
+        return (
+            np.einsum("mb,mbd->md", hw, np.asarray(control_points, dtype=float)[cols])
+            / (hw.sum(axis=1)[:, None])
+        )
 
     @property
     def n_samples(self) -> int:

@@ -305,7 +305,7 @@ class CurveProblem:
         stride = max(1, int(limits.geometry_stride))
         self.geo_idx = np.unique(np.concatenate([np.arange(0, m, stride), [m - 1]]))
         self.s_geo = self.s[self.geo_idx]
-        pts0 = self.basis.evaluate(self.P0[None], self.w0[None], check=False)[0][0]
+        pts0 = self.basis.points(self.P0, self.w0)
         self.base_points_m = pts0[self.geo_idx]
         seg0 = np.linalg.norm(np.diff(self.base_points_m, axis=0), axis=1)
         arc0 = np.concatenate([[0.0], np.cumsum(seg0)])
