@@ -46,6 +46,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 X0_FRACTION = 1.0 / 3.0
 DEFAULT_INIT_SIGMA = 0.1
@@ -121,6 +122,43 @@ def midpoint_repair(U: np.ndarray, X: np.ndarray, lo: np.ndarray, hi: np.ndarray
 def _pick(u: np.ndarray, k: int) -> np.ndarray:
     """Uniform integers in 0..k-1 from uniforms ``u`` in [0, 1)."""
     return np.minimum((u * k).astype(np.intp), k - 1)
+
+
+@njit(cache=True)
+def _trials(X, union, F, cr, u, pool, lo, hi):
+    """:meth:`LshadeCopSolver._mutants` after its draws, member by member (compiled): for
+    member i, p-best ``pool[pick(u[i, D])]``, r1 != i from the population, r2 != i, r1 from
+    population and archive, the mutant ``x + F (x_pb - x) + F (x_r1 - x~_r2)`` where
+    ``u[i, j] < CR`` or j is the forced index, then :func:`midpoint_repair`. The same
+    floating-point operations in the same order as the array form, so the same bits."""
+    n, dim = X.shape
+    n_pool = pool.shape[0]
+    n_union = union.shape[0]
+    U = np.empty_like(X)
+    for i in range(n):
+        pb = pool[min(int(u[i, dim] * n_pool), n_pool - 1)]
+        r1 = min(int(u[i, dim + 1] * (n - 1)), n - 2)
+        if r1 >= i:
+            r1 += 1
+        lo_ex, hi_ex = min(i, r1), max(i, r1)
+        r2 = min(int(u[i, dim + 2] * (n_union - 2)), n_union - 3)
+        if r2 >= lo_ex:
+            r2 += 1
+        if r2 >= hi_ex:
+            r2 += 1
+        j_rand = min(int(u[i, dim + 3] * dim), dim - 1)
+        Fi = F[i]
+        for j in range(dim):
+            x = X[i, j]
+            v = x
+            if u[i, j] < cr[i] or j == j_rand:
+                v = x + Fi * (X[pb, j] - x) + Fi * (X[r1, j] - union[r2, j])
+            if v < lo[j]:
+                v = 0.5 * (lo[j] + x)
+            if v > hi[j]:
+                v = 0.5 * (hi[j] + x)
+            U[i, j] = v
+    return U
 
 
 def _lehmer_mean(values: np.ndarray, weights: np.ndarray) -> float:
@@ -306,21 +344,9 @@ class LshadeCopSolver:
         X = self.X
         n, dim = X.shape
         u = self.rng.random((n, dim + 4))  # crossover draws, then p-best, r1, r2, j_rand
-        idx = np.arange(n)
-        pool = pbest_pool(self.f, self.v, self.p_best)
-        pb = pool[_pick(u[:, dim], pool.size)]
-        r1 = _pick(u[:, dim + 1], n - 1)
-        r1 += r1 >= idx
+        pool = pbest_pool(self.f, self.v, self.p_best).astype(np.int64)
         union = np.concatenate([X, self.archive]) if self.archive.shape[0] else X
-        lo_ex, hi_ex = np.minimum(idx, r1), np.maximum(idx, r1)
-        r2 = _pick(u[:, dim + 2], union.shape[0] - 2)
-        r2 += r2 >= lo_ex
-        r2 += r2 >= hi_ex
-        Fc = F[:, None]
-        V = X + Fc * (X[pb] - X) + Fc * (X[r1] - union[r2])
-        cross = u[:, :dim] < cr[:, None]
-        cross[idx, _pick(u[:, dim + 3], dim)] = True
-        return midpoint_repair(np.where(cross, V, X), X, self.lo, self.hi)
+        return _trials(X, union, F, cr, u, pool, self.lo, self.hi)
 
     def step(self) -> None:
         """Advance one generation (no-op once the budget is spent)."""

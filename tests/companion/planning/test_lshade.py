@@ -325,3 +325,38 @@ def test_solves_larger_cec2006_problems_to_1e4(name: str, budget: int) -> None:
         res = lshade_cop(p, p.bounds, max_evals=budget, seed=seed)
         assert res.feasible
         assert abs(res.fun - p.f_star) <= 1e-4 * max(1.0, abs(p.f_star))
+
+
+def test_compiled_trials_equal_the_array_form_bit_for_bit():
+    """The member-by-member trial construction against the array form it replaced."""
+    from companion.planning.lshade import _pick, _trials, midpoint_repair
+
+    rng = np.random.default_rng(5)
+    for trial in range(200):
+        n = int(rng.integers(4, 30))
+        dim = int(rng.integers(1, 25))
+        n_arch = int(rng.integers(0, 40)) if trial % 4 else 0
+        lo = -rng.random(dim) * 5.0
+        hi = rng.random(dim) * 5.0
+        X = lo + rng.random((n, dim)) * (hi - lo)
+        archive = lo + rng.random((n_arch, dim)) * (hi - lo)
+        F = rng.random(n)
+        cr = rng.random(n) * (trial % 3 != 0)
+        u = rng.random((n, dim + 4))
+        pool = rng.permutation(n)[: max(2, n // 5)]
+        idx = np.arange(n)
+        pb = pool[_pick(u[:, dim], pool.size)]
+        r1 = _pick(u[:, dim + 1], n - 1)
+        r1 += r1 >= idx
+        union = np.concatenate([X, archive]) if n_arch else X
+        lo_ex, hi_ex = np.minimum(idx, r1), np.maximum(idx, r1)
+        r2 = _pick(u[:, dim + 2], union.shape[0] - 2)
+        r2 += r2 >= lo_ex
+        r2 += r2 >= hi_ex
+        Fc = F[:, None]
+        V = X + Fc * (X[pb] - X) + Fc * (X[r1] - union[r2])
+        cross = u[:, :dim] < cr[:, None]
+        cross[idx, _pick(u[:, dim + 3], dim)] = True
+        expected = midpoint_repair(np.where(cross, V, X), X, lo, hi)
+        got = _trials(X, union, F, cr, u, pool.astype(np.int64), lo, hi)
+        np.testing.assert_array_equal(got, expected)
