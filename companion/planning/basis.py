@@ -215,7 +215,14 @@ class SampledBasis:
     Scratch buffers are per thread, so one instance may be shared between threads.
     """
 
-    def __init__(self, degree: int, knots: object, s: object) -> None:
+    def __init__(self, degree: int, knots: object, s: object, *, check: bool = True) -> None:
+        if not check:  # trusted: a curve's validated knots and samples in [0, 1]
+            self.degree = int(degree)
+            self.knots = np.asarray(knots, dtype=float)
+            self.s = np.asarray(s, dtype=float)
+            self.n_ctrl = self.knots.shape[0] - self.degree - 1
+            self._finish()
+            return
         degree = check_degree(degree)
         try:
             k_len = len(knots)  # type: ignore[arg-type]
@@ -235,7 +242,10 @@ class SampledBasis:
         s_arr.setflags(write=False)
         self.s = s_arr
         self.n_ctrl = n_ctrl
-        first, band = basis_band_of(degree, self.knots, s_arr, 2)
+        self._finish()
+
+    def _finish(self) -> None:
+        first, band = basis_band_of(self.degree, self.knots, self.s, 2)
         first.setflags(write=False)
         band.setflags(write=False)
         self.band = (first, band)  # (m,) first non-zero column, (3, m, degree + 1) its values

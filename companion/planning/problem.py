@@ -300,7 +300,7 @@ class CurveProblem:
         self.x0 = np.asarray(x0, dtype=float)
         self.dim = self.x0.size
         self.s = sample_parameters(base.knots, limits.samples_per_span)
-        self.basis = SampledBasis(base.degree, base.knots, self.s)
+        self.basis = SampledBasis(base.degree, base.knots, self.s, check=False)
         m = self.s.size
         stride = max(1, int(limits.geometry_stride))
         self.geo_idx = np.unique(np.concatenate([np.arange(0, m, stride), [m - 1]]))
