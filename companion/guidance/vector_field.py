@@ -29,6 +29,35 @@ __all__ = ["PathTable", "GuidanceParams", "GuidanceCommand", "vector_field", "gu
 
 
 NEAR_WINDOW = 6  # segments each side searched first around the hint (2 m apart: +-12 m)
+ROW_CHUNK = 64  # table rows converted to Python floats at a time (PathTable._rows)
+
+
+def _numpy_calls_libm(*ufuncs: str) -> bool:
+    """Whether numpy runs these float64 ufuncs with its baseline loops, which call the C
+    library's functions, the ones :mod:`math` calls: then math's scalar result has numpy's
+    bits. Not where numpy dispatches them to SIMD code (arctan and arctan2 go to SVML on
+    AVX-512 machines), nor where numpy cannot say (numpy < 2)."""
+    try:
+        from numpy.lib.introspect import opt_func_info
+    except ImportError:
+        return False
+    names = "|".join(ufuncs)
+    info = opt_func_info(func_name=f"^({names})$", signature="^float64$")
+    loops = [t["current"] for f in info.values() for t in f.values()]
+    return len(info) == len(ufuncs) and all(c.startswith("baseline") for c in loops)
+
+
+# The guidance scalars: math's atan/atan2 where they are numpy's (see above), else numpy's.
+# np.hypot stays: math.hypot is CPython's own algorithm and differs in the last bit.
+if _numpy_calls_libm("arctan", "arctan2"):
+    _atan, _atan2 = math.atan, math.atan2
+else:
+
+    def _atan(x: float) -> float:
+        return float(np.arctan(x))
+
+    def _atan2(y: float, x: float) -> float:
+        return float(np.arctan2(y, x))
 
 
 def _wrap(a: float) -> float:
@@ -124,24 +153,31 @@ class PathTable:
         kappa = self.curvature_per_m
         return point, tan, float((1.0 - f) * kappa[i] + f * kappa[i + 1])
 
-    def _lists(self) -> tuple[list, list, list, list, list, list, list]:
-        """The table as Python lists (x, y, ab_x, ab_y, |ab|^2, tangent x, tangent y), cached:
-        the near-window search runs on scalars, cheaper than numpy on a dozen segments."""
-        lists = self.__dict__.get("_list_cache")
-        if lists is None:
-            ab, ab2 = self._segments()
-            p, t = self.points_m, self.tangents
-            lists = (
-                p[:, 0].tolist(),
-                p[:, 1].tolist(),
-                ab[:, 0].tolist(),
-                ab[:, 1].tolist(),
-                ab2.tolist(),
-                t[:, 0].tolist(),
-                t[:, 1].tolist(),
-            )
-            object.__setattr__(self, "_list_cache", lists)
-        return lists
+    def _rows(self, lo: int, hi: int) -> list:
+        """Rows lo..hi (inclusive) of the table as Python floats: (x, y, ab_x, ab_y, |ab|^2,
+        tangent x, tangent y, arc), ab the segment to the next point (the last point's is 0,
+        its |ab|^2 the 1e-12 floor). The per-call closest-point work runs on these scalars,
+        cheaper than numpy on a dozen segments. Converted ``ROW_CHUNK`` rows at a time on first
+        use and cached: a table lives for a few dozen calls only while replans change the
+        path, too short for converting all of it to pay off. Other rows may still be None."""
+        rows = self.__dict__.get("_row_cache")
+        if rows is None:
+            rows = [None] * len(self.arc_m)
+            object.__setattr__(self, "_row_cache", rows)
+        for start in range(lo - lo % ROW_CHUNK, hi + 1, ROW_CHUNK):
+            if rows[start] is None:
+                ab, ab2 = self._segments()
+                end = min(start + ROW_CHUNK, len(rows))
+                n_ab = min(end, len(ab2)) - start
+                block = np.zeros((end - start, 8))
+                block[:, :2] = self.points_m[start:end]
+                block[:n_ab, 2:4] = ab[start : start + n_ab]
+                block[:, 4] = 1e-12
+                block[:n_ab, 4] = ab2[start : start + n_ab]
+                block[:, 5:7] = self.tangents[start:end]
+                block[:, 7] = self.arc_m[start:end]
+                rows[start:end] = block.tolist()
+        return rows
 
     def closest(self, point_m: np.ndarray, hint: int | None = None, window: int = 30):
         """Closest point on the polyline: (index i of segment start, fraction, point (2,),
@@ -149,40 +185,49 @@ class PathTable:
         (first the nearest ``NEAR_WINDOW`` of them: the aircraft moves a fraction of a segment
         per call; if an edge of that small window wins, the full window, as before)."""
         q = np.asarray(point_m, dtype=float)
+        i, fk, cx, cy, tx, ty, arc = self._closest(float(q[0]), float(q[1]), hint, window)
+        return i, fk, np.array([cx, cy]), np.array([tx, ty]), arc
+
+    def _closest(self, qx: float, qy: float, hint: int | None, window: int = 30):
+        """:meth:`closest` on scalars: (i, fraction, point x, y, unit tangent x, y, arc_m)."""
         n_seg = self.points_m.shape[0] - 1
         if hint is not None and window > NEAR_WINDOW:
             lo, hi = max(0, hint - NEAR_WINDOW), min(n_seg, hint + NEAR_WINDOW)
             if hi > lo:
-                k, fk, cx, cy = self._argmin_scalar(float(q[0]), float(q[1]), lo, hi)
+                k, fk, cx, cy = self._argmin_scalar(qx, qy, lo, hi)
                 if not (k == lo and lo > 0 or k == hi - 1 and hi < n_seg):
                     return self._at(k, fk, cx, cy)
-        found = None
         if hint is None:
             lo, hi = 0, n_seg
         else:
             lo, hi = max(0, hint - window), min(n_seg, hint + window)
-        found = self._argmin(q, lo, hi)
-        k = found[0]
+        k, f, c = self._argmin(np.array([qx, qy]), lo, hi)
         if hint is not None and (k == 0 and lo > 0 or k == hi - lo - 1 and hi < n_seg):
-            return self.closest(q, None)  # the window edge won: search globally
-        k, f, c = found
+            return self._closest(qx, qy, None)  # the window edge won: search globally
         return self._at(lo + k, float(f[k]), float(c[k, 0]), float(c[k, 1]))
 
     def _at(self, i: int, fk: float, cx: float, cy: float):
-        """closest()'s result for segment ``i`` at fraction ``fk``, closest point (cx, cy)."""
-        tan = (1.0 - fk) * self.tangents[i] + fk * self.tangents[i + 1]
-        tan = tan / max(np.linalg.norm(tan), 1e-12)
-        arc = self.arc_m[i] + fk * (self.arc_m[i + 1] - self.arc_m[i])
-        return i, fk, np.array([cx, cy]), tan, float(arc)
+        """:meth:`_closest`'s result for segment ``i`` at fraction ``fk``, closest point (cx,
+        cy): the tangent interpolated and normalised, the arc interpolated. On floats, with the
+        operations numpy did on (2,) arrays: elementwise IEEE arithmetic gives the same bits,
+        and np.linalg.norm is sqrt(t.dot(t)), the dot of two terms the plain sum of the two
+        products (OpenBLAS's ddot does not fuse them; checked bit for bit on random pairs)."""
+        rows = self._rows(i, i + 1)
+        _, _, _, _, _, tx0, ty0, arc0 = rows[i]
+        _, _, _, _, _, tx1, ty1, arc1 = rows[i + 1]
+        ux = (1.0 - fk) * tx0 + fk * tx1
+        uy = (1.0 - fk) * ty0 + fk * ty1
+        norm = max(math.sqrt(ux * ux + uy * uy), 1e-12)
+        return i, fk, cx, cy, ux / norm, uy / norm, arc0 + fk * (arc1 - arc0)
 
     def _argmin_scalar(self, qx: float, qy: float, lo: int, hi: int):
         """:meth:`_argmin` over segments [lo, hi) on scalars, the same operations in the same
         order (so the same bits): (segment index, fraction, closest x, closest y)."""
-        px, py, abx, aby, ab2, _, _ = self._lists()
+        rows = self._rows(lo, hi - 1)
         best = None
         for j in range(lo, hi):
-            ax, ay, bx, by = px[j], py[j], abx[j], aby[j]
-            f = ((qx - ax) * bx + (qy - ay) * by) / ab2[j]
+            ax, ay, bx, by, ab2, _, _, _ = rows[j]
+            f = ((qx - ax) * bx + (qy - ay) * by) / ab2
             f = 0.0 if f < 0.0 else (1.0 if f > 1.0 else f)
             cx = ax + f * bx
             cy = ay + f * by
@@ -228,20 +273,19 @@ class GuidanceCommand:
 
 def _field(table: PathTable, px: float, py: float, params: GuidanceParams, hint: int | None):
     """Phi / airspeed as scalars (x, y), D, arc of p*, segment index, the tangent at p*."""
-    i, _, closest, tan, arc = table.closest(np.array([px, py]), hint)
-    dx = float(closest[0]) - px
-    dy = float(closest[1]) - py
+    i, _, cx, cy, tx, ty, arc = table._closest(px, py, hint)
+    dx = cx - px
+    dy = cy - py
     dist = float(np.hypot(dx, dy))
     nx, ny = (dx / dist, dy / dist) if dist > 1e-9 else (0.0, 0.0)
-    g = (2.0 / np.pi) * np.arctan(params.k_f_per_m * dist)
+    g = (2.0 / math.pi) * _atan(params.k_f_per_m * dist)
     h = math.sqrt(max(1.0 - g * g, 0.0))
     alpha = 1.0
     if params.open_end and params.fade_m > 0:
         alpha = min(max((table.length_m - arc) / params.fade_m, 0.0), 1.0)
     ah = alpha * h
-    tx, ty = float(tan[0]), float(tan[1])
-    fx = float(g * nx + ah * tx)
-    fy = float(g * ny + ah * ty)
+    fx = g * nx + ah * tx
+    fy = g * ny + ah * ty
     norm = float(np.hypot(fx, fy))
     if norm < 1e-9:
         return tx, ty, dist, arc, i
@@ -272,12 +316,12 @@ def guidance_command(
     v = params.airspeed_m_s
     fx, fy, dist, arc, i = _field(table, px, py, params, hint)
     phi = (v * fx, v * fy)
-    psi_r = float(np.arctan2(phi[1], phi[0]))
+    psi_r = _atan2(phi[1], phi[0])
     lead = v * params.dt_ff_s
     ax = px + lead * math.cos(course_rad)
     ay = py + lead * math.sin(course_rad)
     gx, gy, _, _, _ = _field(table, ax, ay, params, i)
-    psi_r_dot = _wrap(float(np.arctan2(v * gy, v * gx)) - psi_r) / params.dt_ff_s
+    psi_r_dot = _wrap(_atan2(v * gy, v * gx) - psi_r) / params.dt_ff_s
     omega = psi_r_dot + params.k_psi_per_s * _wrap(psi_r - course_rad)
     limit = v * params.kappa_max_per_m
     omega = float(min(max(omega, -limit), limit))

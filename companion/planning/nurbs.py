@@ -15,6 +15,7 @@ The batched hot path (a whole population of curves at fixed samples) is
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -105,10 +106,10 @@ class NurbsCurve:
         object.__setattr__(self, "_homogeneous", H)
 
     @classmethod
-    def _trusted(cls, P: np.ndarray, w: np.ndarray, degree: int, knots: np.ndarray) -> NurbsCurve:
-        """A curve from arrays this module computed itself (a split, a knot insertion): the
-        same object the constructor builds, without re-validating what is valid by
-        construction (the per-replan cut builds two curves at 10 Hz)."""
+    def _trusted(cls, P: object, w: object, degree: int, knots: object) -> NurbsCurve:
+        """A curve from arrays or nested lists this module computed itself (a split, a knot
+        insertion): the same object the constructor builds, without re-validating what is
+        valid by construction (the per-replan cut builds two curves at 10 Hz)."""
         self = object.__new__(cls)
         P = np.array(P, dtype=float)
         w = np.array(w, dtype=float)
@@ -275,17 +276,17 @@ class NurbsCurve:
         if not 0.0 < u < 1.0:
             raise ValueError(f"s must lie strictly inside (0, 1) to split, got {u}")
         p = self.degree
-        U = self.knots
-        k = int(np.searchsorted(U, u, side="right")) - 1  # U[k] <= u < U[k + 1]
-        mult = int(np.count_nonzero(U == u))
+        U = self.knots.tolist()  # a dozen knots: Python floats are cheaper than numpy here
+        k = bisect.bisect_right(U, u) - 1  # U[k] <= u < U[k + 1]
+        mult = U.count(u)
         r = max(p - mult, 0)
-        Q = _insert_knot(self._homogeneous, U, p, u, k, mult, r)
-        UQ = np.concatenate([U[: k + 1], np.full(r, u), U[k + 1 :]])
+        Q = _insert_knot(self._homogeneous.tolist(), U, p, u, k, mult, r)
+        UQ = U[: k + 1] + [u] * r + U[k + 1 :]
         cut = k + r - p  # = k - mult: the control point at C(u), shared by both halves
-        left_knots = np.concatenate([UQ[: k + r + 1], [u]]) / u
-        right_knots = (np.concatenate([[u], UQ[k - mult + 1 :]]) - u) / (1.0 - u)
-        right_knots[: p + 1] = 0.0
-        left_knots[-p - 1 :] = 1.0
+        left_knots = [x / u for x in UQ[: k + r + 1] + [u]]
+        right_knots = [(x - u) / (1.0 - u) for x in [u] + UQ[k - mult + 1 :]]
+        right_knots[: p + 1] = [0.0] * (p + 1)
+        left_knots[-p - 1 :] = [1.0] * (p + 1)
         return (
             _from_homogeneous(Q[: cut + 1], p, left_knots),
             _from_homogeneous(Q[cut:], p, right_knots),
@@ -298,13 +299,13 @@ class NurbsCurve:
         u = _scalar_parameter(u, "u")
         if not 0.0 < u < 1.0:
             raise ValueError(f"u must lie strictly inside (0, 1), got {u}")
-        p, U = self.degree, self.knots
-        mult = int(np.count_nonzero(U == u))
+        p, U = self.degree, self.knots.tolist()
+        mult = U.count(u)
         if mult >= p:
             raise ValueError(f"u = {u} already has multiplicity {mult} = degree")
-        k = int(np.searchsorted(U, u, side="right")) - 1
-        Q = _insert_knot(self._homogeneous, U, p, u, k, mult, 1)
-        return _from_homogeneous(Q, p, np.concatenate([U[: k + 1], [u], U[k + 1 :]]))
+        k = bisect.bisect_right(U, u) - 1
+        Q = _insert_knot(self._homogeneous.tolist(), U, p, u, k, mult, 1)
+        return _from_homogeneous(Q, p, U[: k + 1] + [u] + U[k + 1 :])
 
     # ------------------------------------------------------------------ projection
     def closest_parameter(
@@ -353,6 +354,8 @@ class NurbsCurve:
 
 
 def _scalar_parameter(value: object, name: str) -> float:
+    if type(value) is float and 0.0 < value <= 1.0:
+        return value  # what check_parameters returns for it (0 takes the long way: -0.0 -> 0.0)
     arr = check_parameters(value, name)
     if arr.ndim != 0:
         raise ValueError(f"{name} must be a scalar, got shape {arr.shape}")
@@ -360,35 +363,42 @@ def _scalar_parameter(value: object, name: str) -> float:
 
 
 def _insert_knot(
-    Pw: np.ndarray, U: np.ndarray, p: int, u: float, k: int, mult: int, r: int
-) -> np.ndarray:
+    Pw: list[list[float]], U: list[float], p: int, u: float, k: int, mult: int, r: int
+) -> list[list[float]]:
     """Insert knot u r times (Piegl & Tiller, The NURBS Book, A5.1) into homogeneous points Pw.
 
-    ``k`` is the span index (U[k] <= u < U[k + 1]) and ``mult`` the existing multiplicity of u.
-    Returns the new homogeneous control points, shape (n + r, d + 1).
+    ``Pw`` (n rows of d + 1) and the knots ``U`` as Python floats (a curve has a dozen control
+    points: scalar arithmetic is cheaper than numpy's on such small arrays, and each new point
+    is the same IEEE expression alpha * P[i + 1] + (1 - alpha) * P[i] either way). ``k`` is the
+    span index (U[k] <= u < U[k + 1]) and ``mult`` the existing multiplicity of u. Returns the
+    new homogeneous control points, n + r rows (rows may be shared with ``Pw``: never mutated).
     """
-    n = Pw.shape[0]
+    n = len(Pw)
     if r == 0:
-        return Pw.copy()
-    Q = np.empty((n + r, Pw.shape[1]))
+        return list(Pw)
+    Q: list = [None] * (n + r)
     Q[: k - p + 1] = Pw[: k - p + 1]
     Q[k - mult + r :] = Pw[k - mult :]
-    R = Pw[k - p : k - mult + 1].copy()
+    R = Pw[k - p : k - mult + 1]
     L = k - p
     for j in range(1, r + 1):
         L = k - p + j
-        i = np.arange(p - j - mult + 1)
-        alpha = (u - U[L + i]) / (U[i + k + 1] - U[L + i])
-        R[: i.size] = alpha[:, None] * R[1 : i.size + 1] + (1.0 - alpha[:, None]) * R[: i.size]
+        for i in range(p - j - mult + 1):
+            alpha = (u - U[L + i]) / (U[i + k + 1] - U[L + i])
+            beta = 1.0 - alpha
+            R[i] = [alpha * b + beta * a for a, b in zip(R[i], R[i + 1], strict=True)]
         Q[L] = R[0]
         Q[k + r - j - mult] = R[p - j - mult]
     Q[L + 1 : k - mult] = R[1 : k - mult - L]
     return Q
 
 
-def _from_homogeneous(Q: np.ndarray, degree: int, knots: np.ndarray) -> NurbsCurve:
-    w = Q[:, -1]
-    return NurbsCurve._trusted(Q[:, :-1] / w[:, None], w, degree, knots)
+def _from_homogeneous(Q: list[list[float]], degree: int, knots: list[float]) -> NurbsCurve:
+    """The curve of homogeneous points ``Q`` (rows (w P, w)): P = (w P) / w, elementwise as
+    numpy would divide."""
+    w = [row[-1] for row in Q]
+    P = [[x / row[-1] for x in row[:-1]] for row in Q]
+    return NurbsCurve._trusted(P, w, degree, knots)
 
 
 def _refine_projection(

@@ -53,8 +53,12 @@ class CurveTable:
     @staticmethod
     def from_samples(s: np.ndarray, points_m: np.ndarray, tangents: np.ndarray) -> CurveTable:
         """From samples already evaluated (e.g. the optimisation problem's)."""
-        seg = np.sqrt((np.diff(points_m, axis=0) ** 2).sum(1))
-        return CurveTable(s, points_m, np.concatenate([[0.0], np.cumsum(seg)]), tangents)
+        ab = points_m[1:] - points_m[:-1]
+        ab2 = (ab * ab).sum(1)
+        arc = np.concatenate([[0.0], np.cumsum(np.sqrt(ab2))])
+        table = CurveTable(s, points_m, arc, tangents)
+        object.__setattr__(table, "_seg_cache", (ab, ab2))  # for project(), computed anyway
+        return table
 
     @property
     def length_m(self) -> float:
@@ -64,16 +68,25 @@ class CurveTable:
         """The curve parameter at an arc length (linear between samples)."""
         return float(np.interp(arc_m, self.arc_m, self.s))
 
+    def _segments(self) -> tuple[np.ndarray, np.ndarray]:
+        """(segment vectors (m - 1, 2), their squared lengths), cached."""
+        seg = self.__dict__.get("_seg_cache")
+        if seg is None:
+            ab = self.points_m[1:] - self.points_m[:-1]
+            seg = (ab, (ab * ab).sum(1))
+            object.__setattr__(self, "_seg_cache", seg)
+        return seg
+
     def after_cut(self, s_cut: float, tail: NurbsCurve) -> CurveTable:
         """The table of ``tail`` (the curve split at ``s_cut``) from this one, without
         re-evaluating: same geometry, s' = (s - s_cut) / (1 - s_cut)."""
-        keep = self.s > s_cut + 1e-12
-        s_new = np.concatenate([[0.0], (self.s[keep] - s_cut) / (1.0 - s_cut)])
+        keep = (self.s > s_cut + 1e-12).nonzero()[0]  # take() rows: cheaper than a mask
+        s_new = np.concatenate([[0.0], (self.s.take(keep) - s_cut) / (1.0 - s_cut)])
         cp = tail.control_points[:, :2]
         return CurveTable.from_samples(
             s_new,
-            np.vstack([cp[:1], self.points_m[keep]]),
-            np.vstack([cp[1:2] - cp[:1], self.tangents[keep]]),
+            np.concatenate([cp[:1], self.points_m.take(keep, axis=0)]),
+            np.concatenate([cp[1:2] - cp[:1], self.tangents.take(keep, axis=0)]),
         )
 
     def project(self, pos: np.ndarray, window_m: float = PROJECTION_WINDOW_M) -> float:
@@ -82,13 +95,12 @@ class CurveTable:
         ahead wherever the path comes back near itself (a loop). Negative (the along-track
         distance) when the aircraft is behind the curve's start, so that a cut computed from
         it waits for the aircraft instead of running ahead of it at airspeed."""
-        n = max(2, int(np.searchsorted(self.arc_m, window_m)) + 1)
-        pts, arc = self.points_m[:n], self.arc_m[:n]
-        a, b = pts[:-1], pts[1:]
-        ab = b - a
-        f = np.clip(((pos - a) * ab).sum(1) / np.maximum((ab * ab).sum(1), 1e-12), 0.0, 1.0)
+        n = min(max(2, int(self.arc_m.searchsorted(window_m)) + 1), len(self.arc_m))
+        ab, ab2 = self._segments()
+        a, ab, arc = self.points_m[: n - 1], ab[: n - 1], self.arc_m[:n]
+        f = np.clip(((pos - a) * ab).sum(1) / np.maximum(ab2[: n - 1], 1e-12), 0.0, 1.0)
         d2 = ((a + f[:, None] * ab - pos) ** 2).sum(1)
-        k = int(np.argmin(d2))
+        k = int(d2.argmin())
         if k == 0 and f[0] <= 0.0:
             return float(min(0.0, ((pos - a[0]) * ab[0]).sum() / max(np.linalg.norm(ab[0]), 1e-9)))
         return float(arc[k] + f[k] * (arc[k + 1] - arc[k]))

@@ -83,3 +83,24 @@ def test_scalar_near_window_search_gives_the_same_bits_as_the_array_search():
         k, f, c = table._argmin(q, lo, hi)
         ks, fs, cx, cy = table._argmin_scalar(float(q[0]), float(q[1]), lo, hi)
         assert (ks, fs, cx, cy) == (lo + k, float(f[k]), float(c[k, 0]), float(c[k, 1]))
+
+
+def test_scalar_tangent_and_angles_give_numpys_bits():
+    """The closest point's tangent and the field's angles run on floats; they must keep the
+    bits numpy gave on (2,) arrays and scalars (the campaign's seeded flights repeat)."""
+    from companion.guidance import vector_field as vf
+
+    rng = np.random.default_rng(5)
+    n = 400
+    pts = np.cumsum(rng.normal(size=(n, 2)) * rng.choice([1e-3, 2.0, 1e3], size=(n, 1)), 0)
+    table = PathTable.from_points(pts, rng.normal(size=(n, 2)))
+    for _ in range(5000):
+        i, fk = int(rng.integers(0, n - 1)), float(rng.random())
+        tan = (1.0 - fk) * table.tangents[i] + fk * table.tangents[i + 1]
+        tan = tan / max(np.linalg.norm(tan), 1e-12)
+        arc = table.arc_m[i] + fk * (table.arc_m[i + 1] - table.arc_m[i])
+        assert table._at(i, fk, 0.0, 0.0)[4:] == (tan[0], tan[1], arc)
+    x, y = rng.normal(size=(2, 20000)) * 10.0 ** rng.uniform(-8, 8, size=(2, 20000))
+    for a, b in zip(x.tolist(), y.tolist(), strict=True):
+        assert vf._atan(a) == float(np.arctan(a))
+        assert vf._atan2(a, b) == float(np.arctan2(a, b))
