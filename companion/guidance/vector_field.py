@@ -74,15 +74,19 @@ class PathTable:
 
     @staticmethod
     def from_curves(curves: Sequence[object], spacing_m: float = 2.0) -> PathTable:
-        """Sample NurbsCurve-like pieces (``evaluate``, ``derivative``, ``length``) end to end."""
+        """Sample NurbsCurve-like pieces (``evaluate``, ``derivative``, ``length``; ``derivatives``
+        when there is one) end to end."""
         pts, tans = [], []
         for c in curves:
             length = float(c.length())
             if not np.isfinite(length) or length <= 1e-9:
                 continue
             s = np.linspace(0.0, 1.0, max(int(np.ceil(length / spacing_m)) + 1, 3))
-            p = np.asarray(c.evaluate(s), dtype=float)[:, :2]
-            d = np.asarray(c.derivative(s, 1), dtype=float)[:, :2]
+            if hasattr(c, "derivatives"):  # a NurbsCurve: points and tangents in one pass
+                p, d = (np.asarray(x, dtype=float)[:, :2] for x in c.derivatives(s, 1))
+            else:
+                p = np.asarray(c.evaluate(s), dtype=float)[:, :2]
+                d = np.asarray(c.derivative(s, 1), dtype=float)[:, :2]
             if pts:
                 p, d = p[1:], d[1:]
             pts.append(p)

@@ -190,7 +190,8 @@ class NurbsCurve:
         to within its share of a 1e-10 relative budget, else it is halved (all intervals of a
         round are evaluated in one batch). Accurate to well below 1e-6 relative. Where rounding
         noise in |C'| exceeds the budget (a very short span far from the origin) the halving
-        stops at ``_MAX_INTERVALS`` live intervals and their halves' sum is taken.
+        stops at ``_MAX_INTERVALS`` live intervals and their halves' sum is taken. The whole
+        curve's length is computed once and remembered (the curve is immutable).
         """
         a0 = _scalar_parameter(s0, "s0")
         b0 = _scalar_parameter(s1, "s1")
@@ -198,6 +199,15 @@ class NurbsCurve:
             raise ValueError(f"s0 must be <= s1, got s0={a0}, s1={b0}")
         if b0 == a0:
             return 0.0
+        if a0 == 0.0 and b0 == 1.0:
+            whole = self.__dict__.get("_length_cache")
+            if whole is None:
+                whole = self._length(a0, b0)
+                object.__setattr__(self, "_length_cache", whole)
+            return whole
+        return self._length(a0, b0)
+
+    def _length(self, a0: float, b0: float) -> float:
         inner = np.unique(self.knots[(self.knots > a0) & (self.knots < b0)])
         edges = np.concatenate([[a0], inner, [b0]])
         a, b = edges[:-1], edges[1:]
