@@ -53,33 +53,27 @@ def basis_band(degree, knots, s, max_order):
         mu = min(max(mu, p), n - 1)
         D[:] = 0.0
         D[0, 0, 0] = 1.0
-        for d in range(1, p + 1):
-            for r in range(d + 1):
-                i = mu - d + r
-                v = 0.0
-                if r >= 1:
-                    den = knots[i + d] - knots[i]
-                    if den > 0.0:
-                        v += (x - knots[i]) / den * D[0, d - 1, r - 1]
-                if r <= d - 1:
-                    den = knots[i + d + 1] - knots[i + 1]
-                    if den > 0.0:
-                        v += (knots[i + d + 1] - x) / den * D[0, d - 1, r]
-                D[0, d, r] = v
-        for k in range(1, max_order + 1):
-            for d in range(k, p + 1):
+        for k in range(max_order + 1):  # values (k = 0) degree by degree, then derivatives
+            src = max(k - 1, 0)
+            for d in range(max(k, 1), p + 1):
                 for r in range(d + 1):
                     i = mu - d + r
                     v = 0.0
-                    if r >= 1:
+                    if r >= 1:  # N_{i, d-1}
                         den = knots[i + d] - knots[i]
                         if den > 0.0:
-                            v += D[k - 1, d - 1, r - 1] / den
-                    if r <= d - 1:
+                            if k == 0:
+                                v += (x - knots[i]) / den * D[0, d - 1, r - 1]
+                            else:
+                                v += D[src, d - 1, r - 1] / den
+                    if r <= d - 1:  # N_{i+1, d-1}
                         den = knots[i + d + 1] - knots[i + 1]
                         if den > 0.0:
-                            v -= D[k - 1, d - 1, r] / den
-                    D[k, d, r] = d * v
+                            if k == 0:
+                                v += (knots[i + d + 1] - x) / den * D[0, d - 1, r]
+                            else:
+                                v -= D[src, d - 1, r] / den
+                    D[k, d, r] = v if k == 0 else d * v
         first[j] = mu - p
         for k in range(max_order + 1):
             for r in range(p + 1):
