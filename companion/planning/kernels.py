@@ -5,7 +5,7 @@ and weights, which are free, the end handles, the banded sampled basis, the samp
 the intruders) and a population X (N, D). Output of :func:`evaluate_population`: per candidate
 the cost f, the aggregated curvature and traffic violations, the polyline length and the
 geometry samples (points, for the no-fly distance, which stays in numpy: ``mission.zones``).
-State: none. The same maths as the numpy terms of ``problem`` (``CurveProblem.terms_numpy``,
+State: none. The same maths as the numpy terms of ``problem`` (``CurveProblem.evaluate_numpy``,
 kept as the reference the tests hold this kernel to), fused so that a population of 20 costs
 one pass over its samples instead of some forty numpy calls on small arrays, and with the
 basis used as the band it is (degree + 1 non-zero functions at a sample, not all n).
@@ -136,7 +136,7 @@ def evaluate_population(
     intr_pos,
     intr_vel,
     intr_R,
-    params,  # (11,): see problem._kernel_params
+    params,  # (9,): see CurveProblem._kernel_args
 ):
     """(f, g_kappa, g_traffic, length (N,), points at the geometry samples (N, G, 2))."""
     N = X.shape[0]

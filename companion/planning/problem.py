@@ -461,9 +461,7 @@ class CurveProblem:
         return f, g
 
     def _zone_violation(self, pts: np.ndarray) -> np.ndarray:
-        lim = self.limits
-        inflate = lim.safe_radius_m + lim.zone_margin_m
-        return inflate - self.zones.signed_distance(pts, within_m=inflate + 1.0)
+        return self.zones.violation(pts, self.limits.safe_radius_m + self.limits.zone_margin_m)
 
     def report(self, x: np.ndarray) -> dict:
         """Figures for one decision vector: length, max kappa, min zone clearance, violation."""
