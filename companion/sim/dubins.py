@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from companion.guidance import kernels as _k
+
 __all__ = ["DubinsState", "DubinsParams", "dubins_step"]
 
 
@@ -43,18 +45,16 @@ def dubins_step(
     """Advance ``dt_s`` with the (saturated) turn rate held constant; exact arc integration.
 
     A non-finite command is treated as 0 (fly straight) rather than poisoning the state.
+    Computed by :func:`companion.guidance.kernels.dubins` (the kinematic loop's compiled
+    steps use the same function).
     """
-    w = float(turn_rate_rad_s) if np.isfinite(turn_rate_rad_s) else 0.0
-    lim = params.max_turn_rate_rad_s
-    w = min(max(w, -lim), lim)
-    v = params.airspeed_m_s
-    psi0 = state.course_rad
-    if abs(w) < 1e-9:
-        dn = v * dt_s * np.cos(psi0)
-        de = v * dt_s * np.sin(psi0)
-    else:
-        psi1 = psi0 + w * dt_s
-        dn = v / w * (np.sin(psi1) - np.sin(psi0))
-        de = -v / w * (np.cos(psi1) - np.cos(psi0))
-    psi = float((psi0 + w * dt_s + np.pi) % (2.0 * np.pi) - np.pi)
-    return DubinsState(state.north_m + dn, state.east_m + de, psi, state.t_s + dt_s)
+    north, east, psi = _k.dubins(
+        float(state.north_m),
+        float(state.east_m),
+        float(state.course_rad),
+        float(turn_rate_rad_s),
+        float(dt_s),
+        float(params.airspeed_m_s),
+        float(params.max_turn_rate_rad_s),
+    )
+    return DubinsState(north, east, psi, state.t_s + dt_s)

@@ -32,7 +32,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from companion.guidance.vector_field import GuidanceParams, PathTable, guidance_command
+from companion.guidance.kernels import fly as fly_steps
+from companion.guidance.vector_field import (
+    GuidanceParams,
+    PathTable,
+    fly_params,
+    guidance_command,
+)
 from companion.planning.initial_path import Waypoint
 from companion.planning.planner import Planner, PlannerConfig
 from companion.sim.ap_avoidance import UPDATE_PERIOD_S, ApAvoidance, AvoidanceParams
@@ -237,9 +243,10 @@ def run_closed_loop(
     direct_wp = None
     vd_now = 0.0
     loiter_r = max(60.0, lim.min_turn_radius_m)  # WP_LOITER_RAD 60 m, at least our turn radius
+    gargs = fly_params(gp)
     k = 0
-    for k in range(n_steps + 1):
-        if k > stop_at:
+    while True:
+        if k > stop_at or k > n_steps:
             k -= 1
             break
         now = k * dt_s
@@ -309,6 +316,35 @@ def run_closed_loop(
             if mode == "AUTO" and (table is None or res.changed):
                 table = PathTable.from_curves(res.path)
                 hint = None
+        target_down = mission_down if guided_alt is None else -float(guided_alt)
+        if mode != "AVOID_ADSB" and (avoidance is None or own_down == target_down):
+            # the steps up to the next replan or avoidance update on this path, compiled
+            end = min(stop_at, n_steps) + 1
+            end = min(end, k + every - k % every)
+            if avoidance is not None:
+                end = min(end, k + avoid_every - k % avoid_every)
+            n_e, e_e, c_e, hint, far = fly_steps(
+                *table.arrays(),
+                state.north_m,
+                state.east_m,
+                state.course_rad,
+                -1 if hint is None else hint,
+                k,
+                end,
+                dt_s,
+                *gargs,
+                dp.airspeed_m_s,
+                dp.max_turn_rate_rad_s,
+                own_rows,
+                course_rows,
+            )
+            down_rows[k + 1 : end] = own_down
+            if not complete and mode == "AUTO":
+                xtrack = max(xtrack, far)
+            vd_now = 0.0
+            state = DubinsState(n_e, e_e, c_e, state.t_s + (end - k) * dt_s)
+            k = end
+            continue
         if mode == "AVOID_ADSB":
             pos = np.array([state.north_m, state.east_m])
             to = np.asarray(guided) - pos
@@ -324,7 +360,6 @@ def run_closed_loop(
             omega = cmd.turn_rate_rad_s
             if not complete and mode == "AUTO":
                 xtrack = max(xtrack, cmd.distance_m)
-        target_down = mission_down if guided_alt is None else -float(guided_alt)
         if avoidance is not None and own_down != target_down:
             p_av = avoidance.p
             step = target_down - own_down  # > 0: descend
@@ -338,6 +373,7 @@ def run_closed_loop(
         else:
             vd_now = 0.0
         state = dubins_step(state, omega, dt_s, dp)
+        k += 1
     n = k + 1
     t = t_grid[:n]
     own = own_rows[:n]

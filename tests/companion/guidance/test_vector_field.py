@@ -72,35 +72,133 @@ def test_open_end_fades_circulation():
     assert phi[0] > 0  # halfway into the fade: still moving along
 
 
-def test_scalar_near_window_search_gives_the_same_bits_as_the_array_search():
+# The reference the compiled guidance is held to: the same formulas on numpy arrays and Python
+# floats (numpy's hypot is the C library's, as numba's; atan and atan2 from math, which are
+# the C library's, whereas numpy's may be SIMD code with other last bits).
+
+
+def _ref_closest(table, q, hint, window=30, near=6):
+    pts, tan, arc = table.points_m, table.tangents, table.arc_m
+    ab = pts[1:] - pts[:-1]
+    ab2 = np.maximum((ab * ab).sum(1), 1e-12)
+    n_seg = len(pts) - 1
+
+    def argmin(lo, hi):
+        f = np.clip(((q - pts[lo:hi]) * ab[lo:hi]).sum(1) / ab2[lo:hi], 0.0, 1.0)
+        c = pts[lo:hi] + f[:, None] * ab[lo:hi]
+        d = c - q
+        k = int(np.argmin((d * d).sum(1)))
+        return lo + k, float(f[k]), c[k]
+
+    k = None
+    if hint is not None:
+        lo, hi = max(0, hint - near), min(n_seg, hint + near)
+        k, f, c = argmin(lo, hi)
+        if k == lo and lo > 0 or k == hi - 1 and hi < n_seg:
+            lo, hi = max(0, hint - window), min(n_seg, hint + window)
+            k, f, c = argmin(lo, hi)
+            if k == lo and lo > 0 or k == hi - 1 and hi < n_seg:
+                k = None
+    if k is None:
+        k, f, c = argmin(0, n_seg)
+    u = (1.0 - f) * tan[k] + f * tan[k + 1]
+    u = u / max(float(np.sqrt(u @ u)), 1e-12)
+    return k, c, u, float(arc[k] + f * (arc[k + 1] - arc[k]))
+
+
+def _ref_field(table, q, gp, hint):
+    import math
+
+    k, c, u, s = _ref_closest(table, q, hint)
+    d = c - q
+    dist = float(np.hypot(d[0], d[1]))
+    nrm = d / dist if dist > 1e-9 else np.zeros(2)
+    g = (2.0 / math.pi) * math.atan(gp.k_f_per_m * dist)
+    h = math.sqrt(max(1.0 - g * g, 0.0))
+    alpha = 1.0
+    if gp.open_end and gp.fade_m > 0:
+        alpha = min(max((table.length_m - s) / gp.fade_m, 0.0), 1.0)
+    phi = g * nrm + (alpha * h) * u
+    norm = float(np.hypot(phi[0], phi[1]))
+    return (u if norm < 1e-9 else phi / norm), dist, s, k
+
+
+def _ref_command(table, q, course, gp, hint):
+    import math
+
+    def wrap(a):
+        return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+    v = gp.airspeed_m_s
+    f, dist, s, k = _ref_field(table, q, gp, hint)
+    psi_r = math.atan2(v * f[1], v * f[0])
+    lead = v * gp.dt_ff_s
+    ahead = np.array([q[0] + lead * math.cos(course), q[1] + lead * math.sin(course)])
+    g, _, _, _ = _ref_field(table, ahead, gp, k)
+    omega = wrap(math.atan2(v * g[1], v * g[0]) - psi_r) / gp.dt_ff_s
+    omega += gp.k_psi_per_s * wrap(psi_r - course)
+    limit = v * gp.kappa_max_per_m
+    return (v * f[0], v * f[1], psi_r, min(max(omega, -limit), limit), dist, s, k)
+
+
+def _random_table(rng, m):
+    s = np.linspace(0.0, rng.uniform(0.2, 4.0) * np.pi, m)
+    r = rng.uniform(50.0, 2000.0)
+    pts = np.column_stack([r * np.cos(s) + rng.uniform(0.0, 200.0) * s, r * np.sin(s)])
+    if rng.random() < 0.3:
+        pts = np.cumsum(rng.normal(size=(m, 2)) * rng.choice([1e-3, 3.0, 1e3], size=(m, 1)), 0)
+    tan = None if rng.random() < 0.5 else rng.normal(size=(m, 2))
+    return PathTable.from_points(pts, tan)
+
+
+def test_compiled_guidance_gives_the_reference_formulas_bits():
     rng = np.random.default_rng(3)
-    s = np.linspace(0.0, 3.0 * np.pi, 800)
-    table = PathTable.from_points(np.column_stack([300 * np.cos(s) + 100 * s, 300 * np.sin(s)]))
-    for _ in range(2000):
-        j = int(rng.integers(0, 780))
-        q = table.points_m[j] + rng.normal(size=2) * rng.choice([0.1, 5.0, 50.0])
-        lo, hi = j, j + 12
-        k, f, c = table._argmin(q, lo, hi)
-        ks, fs, cx, cy = table._argmin_scalar(float(q[0]), float(q[1]), lo, hi)
-        assert (ks, fs, cx, cy) == (lo + k, float(f[k]), float(c[k, 0]), float(c[k, 1]))
+    for case in range(40):
+        m = int(rng.integers(2, 600))
+        table = _random_table(rng, m)
+        gp = GuidanceParams(
+            airspeed_m_s=float(rng.uniform(15.0, 45.0)),
+            kappa_max_per_m=1.0 / float(rng.uniform(50.0, 300.0)),
+            fade_m=float(rng.choice([0.0, 100.0])),
+            open_end=bool(case % 3),
+        )
+        for k in range(150):
+            q = table.points_m[int(rng.integers(0, m))] + rng.normal(size=2) * rng.choice(
+                [0.01, 3.0, 50.0, 500.0]
+            )
+            course = float(rng.uniform(-np.pi, np.pi))
+            hint = None if k % 5 == 0 else int(rng.integers(0, m - 1))
+            cmd = guidance_command(table, q, course, gp, hint)
+            got = (*cmd.field_ne_m_s, cmd.course_rad, cmd.turn_rate_rad_s, cmd.distance_m)
+            assert got + (cmd.arc_m, cmd.index) == _ref_command(table, q, course, gp, hint)
 
 
-def test_scalar_tangent_and_angles_give_numpys_bits():
-    """The closest point's tangent and the field's angles run on floats; they must keep the
-    bits numpy gave on (2,) arrays and scalars (the campaign's seeded flights repeat)."""
-    from companion.guidance import vector_field as vf
+def test_compiled_stretch_of_steps_is_the_stepwise_loop_bit_for_bit():
+    from companion.guidance.kernels import fly
+    from companion.guidance.vector_field import fly_params
 
-    rng = np.random.default_rng(5)
-    n = 400
-    pts = np.cumsum(rng.normal(size=(n, 2)) * rng.choice([1e-3, 2.0, 1e3], size=(n, 1)), 0)
-    table = PathTable.from_points(pts, rng.normal(size=(n, 2)))
-    for _ in range(5000):
-        i, fk = int(rng.integers(0, n - 1)), float(rng.random())
-        tan = (1.0 - fk) * table.tangents[i] + fk * table.tangents[i + 1]
-        tan = tan / max(np.linalg.norm(tan), 1e-12)
-        arc = table.arc_m[i] + fk * (table.arc_m[i + 1] - table.arc_m[i])
-        assert table._at(i, fk, 0.0, 0.0)[4:] == (tan[0], tan[1], arc)
-    x, y = rng.normal(size=(2, 20000)) * 10.0 ** rng.uniform(-8, 8, size=(2, 20000))
-    for a, b in zip(x.tolist(), y.tolist(), strict=True):
-        assert vf._atan(a) == float(np.arctan(a))
-        assert vf._atan2(a, b) == float(np.arctan2(a, b))
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        table = _random_table(rng, int(rng.integers(50, 600)))
+        gp = GuidanceParams(airspeed_m_s=float(rng.uniform(15.0, 45.0)))
+        dp = DubinsParams(gp.airspeed_m_s, gp.kappa_max_per_m)
+        p0 = table.points_m[0] + rng.normal(size=2) * 30.0
+        state = DubinsState(float(p0[0]), float(p0[1]), float(rng.uniform(-np.pi, np.pi)))
+        n = 300
+        rows, courses = np.zeros((n, 2)), np.zeros(n)
+        rows[0] = state.north_m, state.east_m
+        courses[0] = state.course_rad
+        out = fly(*table.arrays(), state.north_m, state.east_m, state.course_rad, -1, 0, n,
+                  0.02, *fly_params(gp), dp.airspeed_m_s, dp.max_turn_rate_rad_s, rows,
+                  courses)  # fmt: skip
+        hint, far = None, 0.0
+        for k in range(n):
+            assert (rows[k, 0], rows[k, 1], courses[k]) == (
+                state.north_m,
+                state.east_m,
+                state.course_rad,
+            )
+            cmd = guidance_command(table, state.position_m, state.course_rad, gp, hint)
+            hint, far = cmd.index, max(far, cmd.distance_m)
+            state = dubins_step(state, cmd.turn_rate_rad_s, 0.02, dp)
+        assert out == (state.north_m, state.east_m, state.course_rad, hint, far)
