@@ -104,39 +104,80 @@ def separation_episodes(
 
     ``own_ne`` (T, 2) and ``own_down`` (T,) are the ownship at every log sample; the track
     indexes them with ``sample_index``.
+
+    The check points are, in time order, each sample and the exact closest approach inside
+    each interval whose two ends are consecutive in-band samples (a gap in ``sample_index``
+    is a break). The samples are vectorised; an interval's closest approach is computed by
+    the scalar formula only where it can matter: where it may be under the loss threshold
+    without both ends already being losses, or may be the minimum. Elsewhere it is a
+    non-loss between two non-losses, or a loss between two losses, and above the minimum,
+    so leaving it out changes neither figure (:func:`_interval_candidates`).
     """
     idx = track.sample_index
     rel = track.ned_m[:, :2] - own_ne[idx]
     dz = track.ned_m[:, 2] - own_down[idx]
     inband = np.abs(dz) < band_m
     d = np.hypot(rel[:, 0], rel[:, 1])
-    # check points in time order: each sample, and the exact closest approach inside each
-    # interval whose two ends are consecutive in-band samples; None marks a break
-    checks: list[tuple[float, bool] | None] = []
-    for k in range(len(idx)):
-        if k and idx[k] != idx[k - 1] + 1:
-            checks.append(None)
-        if k and idx[k] == idx[k - 1] + 1 and inband[k] and inband[k - 1]:
-            r0, dr = rel[k - 1], rel[k] - rel[k - 1]
-            den = float(dr @ dr)
-            if den > 0:
-                s = -float(r0 @ dr) / den
-                if 0.0 < s < 1.0:
-                    checks.append((float(np.hypot(*(r0 + s * dr))), True))
-        checks.append((float(d[k]), bool(inband[k])))
-    episodes = 0
-    in_loss = False
-    best = math.inf
-    for c in checks:
-        if c is None or not c[1]:
-            in_loss = False
-            continue
-        best = min(best, c[0])
-        loss = c[0] < safe_radius_m - SEPARATION_TOL_M
-        if loss and not in_loss:
-            episodes += 1
-        in_loss = loss
+    n = len(idx)
+    if n == 0:
+        return 0, None
+    thr = safe_radius_m - SEPARATION_TOL_M
+    consecutive = np.zeros(n, dtype=bool)
+    consecutive[1:] = idx[1:] == idx[:-1] + 1
+    interval = np.zeros(n, dtype=bool)  # interval (k-1, k) with both ends in band
+    interval[1:] = consecutive[1:] & inband[1:] & inband[:-1]
+    sample_vals = d[inband]
+    sample_vals = sample_vals[~np.isnan(sample_vals)]  # a NaN never is the minimum
+    best = float(sample_vals.min()) if sample_vals.size else math.inf
+    # flags of the check points, three slots per sample: break, interval, sample
+    present = np.zeros(3 * n, dtype=bool)
+    loss = np.zeros(3 * n, dtype=bool)
+    present[3::3] = ~consecutive[1:]
+    present[2::3] = True
+    loss[2::3] = inband & (d < thr)
+    for k in _interval_candidates(rel, d, np.flatnonzero(interval), thr, best):
+        # the closest approach inside the interval, exactly as the per-sample form
+        r0, dr = rel[k - 1], rel[k] - rel[k - 1]
+        den = float(dr @ dr)
+        if den > 0:
+            s = -float(r0 @ dr) / den
+            if 0.0 < s < 1.0:
+                c = float(np.hypot(*(r0 + s * dr)))
+                best = min(best, c)
+                present[3 * k + 1] = True
+                loss[3 * k + 1] = c < thr
+    flags = loss[present]
+    episodes = int(flags[0]) + int(np.count_nonzero(flags[1:] & ~flags[:-1]))
     return episodes, (None if math.isinf(best) else best)
+
+
+def _interval_candidates(
+    rel: np.ndarray, d: np.ndarray, ks: np.ndarray, thr: float, best: float
+) -> np.ndarray:
+    """The intervals ``ks`` (ends k-1, k) whose closest approach can change the episodes or
+    the minimum ``best`` of the samples.
+
+    An approximate closest approach over the closed segment (vectorised; off the scalar
+    value by a few ulps of the distances) is compared with a margin of 1e-7 of the
+    distances: an interval is left out only when it is certainly at or above both the loss
+    threshold ``thr`` and ``best`` (its ends are then no losses either: the closest approach
+    is at most the nearer end), or certainly at or above ``best`` with both ends certainly
+    losses (then so is the interval). NaN anywhere keeps the interval.
+    """
+    if ks.size == 0:
+        return ks
+    r0 = rel[ks - 1]
+    dr = rel[ks] - r0
+    den = dr[:, 0] * dr[:, 0] + dr[:, 1] * dr[:, 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.clip(-(r0[:, 0] * dr[:, 0] + r0[:, 1] * dr[:, 1]) / den, 0.0, 1.0)
+    s = np.where(den > 0, s, 0.0)
+    approx = np.hypot(r0[:, 0] + s * dr[:, 0], r0[:, 1] + s * dr[:, 1])
+    d0, d1 = d[ks - 1], d[ks]
+    margin = 1e-7 * (d0 + d1 + abs(thr)) + 1e-9
+    both_losses = (d0 < thr - margin) & (d1 < thr - margin)
+    keep = ~(approx > best + margin) | (~(approx > thr + margin) & ~both_losses)
+    return ks[keep]
 
 
 # ----------------------------------------------------------------------------- zones
@@ -185,6 +226,10 @@ def waypoints_reached(
 
     The track (T, 2) is linear between samples; a waypoint is reached at the first point
     within its radius after the previous waypoint was reached.
+
+    The segments are walked in order with the scalar test of :func:`_reach_in_segment`, but
+    only those that can reach the current waypoint (:func:`_segment_candidates`): the others
+    leave it unreached, so skipping them changes nothing.
     """
     times: list[float] = []
     j = 0
@@ -194,34 +239,78 @@ def waypoints_reached(
     if np.hypot(*(own_ne[0] - waypoints_ne[0])) <= radii_m[0]:
         times.append(float(t_s[0]))
         j = 1
-    for k in range(1, len(own_ne)):
-        a, b = own_ne[k - 1], own_ne[k]
-        ab = b - a
-        s0 = 0.0
-        while j < n:
-            w, r = waypoints_ne[j], radii_m[j]
-            # smallest s in [s0, 1] with |a + s ab - w| <= r
-            aw = a - w
-            qa = float(ab @ ab)
-            qb = 2.0 * float(aw @ ab)
-            qc = float(aw @ aw) - r * r
-            if float(np.hypot(*(a + s0 * ab - w))) <= r:
-                s = s0
-            elif qa == 0.0:
+    pts = np.asarray(own_ne, dtype=float)
+    a, ab = pts[:-1], pts[1:] - pts[:-1]
+    k = 1  # the next segment (samples k-1, k) to walk
+    while j < n and k < len(own_ne):
+        for c in _segment_candidates(a[k - 1 :], ab[k - 1 :], waypoints_ne[j], radii_m[j]):
+            j_next = _reach_in_segment(t_s, own_ne, waypoints_ne, radii_m, k + int(c), j, times)
+            if j_next > j:
+                j, k = j_next, k + int(c) + 1
                 break
-            else:
-                disc = qb * qb - 4 * qa * qc
-                if disc < 0:
-                    break
-                s = (-qb - math.sqrt(disc)) / (2 * qa)
-                if s < s0 or s > 1.0:
-                    break
-            times.append(float(t_s[k - 1] + s * (t_s[k] - t_s[k - 1])))
-            j += 1
-            s0 = s
-        if j >= n:
+        else:  # no segment left reaches waypoint j
             break
     return times
+
+
+def _reach_in_segment(
+    t_s: np.ndarray,
+    own_ne: np.ndarray,
+    waypoints_ne: np.ndarray,
+    radii_m: np.ndarray,
+    k: int,
+    j: int,
+    times: list[float],
+) -> int:
+    """Walk segment k (samples k-1, k) from its start with waypoint j next: the times of the
+    waypoints reached on it are appended to ``times``; returns the next waypoint."""
+    n = len(waypoints_ne)
+    a, b = own_ne[k - 1], own_ne[k]
+    ab = b - a
+    s0 = 0.0
+    while j < n:
+        w, r = waypoints_ne[j], radii_m[j]
+        # smallest s in [s0, 1] with |a + s ab - w| <= r
+        aw = a - w
+        qa = float(ab @ ab)
+        qb = 2.0 * float(aw @ ab)
+        qc = float(aw @ aw) - r * r
+        if float(np.hypot(*(a + s0 * ab - w))) <= r:
+            s = s0
+        elif qa == 0.0:
+            break
+        else:
+            disc = qb * qb - 4 * qa * qc
+            if disc < 0:
+                break
+            s = (-qb - math.sqrt(disc)) / (2 * qa)
+            if s < s0 or s > 1.0:
+                break
+        times.append(float(t_s[k - 1] + s * (t_s[k] - t_s[k - 1])))
+        j += 1
+        s0 = s
+    return j
+
+
+def _segment_candidates(a: np.ndarray, ab: np.ndarray, w: np.ndarray, r: float) -> np.ndarray:
+    """Indices of the segments ``a + s ab`` (s in [0, 1]) that may come within ``r`` of ``w``.
+
+    The distance of each segment to ``w`` (vectorised, off the scalar test by a few ulps) is
+    compared with |r| (the scalar quadratic only sees r * r) plus a margin of 1e-6 of the
+    distances; NaN anywhere keeps a segment, as do segments too short (0 < |ab|^2 < 1e-200)
+    for the error bound.
+    """
+    w = np.asarray(w, dtype=float)
+    qa = ab[:, 0] * ab[:, 0] + ab[:, 1] * ab[:, 1]
+    aw = w - a
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.clip((aw[:, 0] * ab[:, 0] + aw[:, 1] * ab[:, 1]) / qa, 0.0, 1.0)
+    s = np.where(qa > 0, s, 0.0)
+    dist = np.hypot(aw[:, 0] - s * ab[:, 0], aw[:, 1] - s * ab[:, 1])
+    r = abs(float(r))
+    margin = 1e-6 * (r + np.hypot(aw[:, 0], aw[:, 1]) + np.sqrt(qa)) + 1e-9
+    tiny = (qa < 1e-200) & np.any(ab != 0, axis=1)
+    return np.flatnonzero(~(dist > r + margin) | tiny)
 
 
 # ----------------------------------------------------------------------------- curvature
