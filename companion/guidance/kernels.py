@@ -25,9 +25,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
-__all__ = ["NEAR_WINDOW", "closest", "field", "command", "dubins", "fly"]
+__all__ = ["NEAR_WINDOW", "closest", "field", "command", "dubins", "fly", "table_arrays"]
 
 NEAR_WINDOW = 6  # segments each side searched first around the hint (2 m apart: +-12 m)
 TWO_OVER_PI = 2.0 / math.pi
@@ -163,3 +164,40 @@ def fly(points, ab, ab2, tangents, arc, north, east, course, hint, k0, k1, dt, v
         far = max(far, out[4])
         north, east, course = dubins(north, east, course, out[3], dt, dubins_v, dubins_max_rate)
     return north, east, course, hint, far
+
+
+@njit(cache=True)
+def table_arrays(points, tangents):
+    """A path table's derived arrays from points (M, 2) and raw tangents (M, 2): (unit
+    tangents, arc (M,), segment vectors (M - 1, 2), their squared lengths floored at 1e-12).
+    A tangent of length <= 1e-12 (or a NaN component) is replaced, component by component,
+    by the direction of the segment to the next point (the last point's: its segment in)."""
+    m = points.shape[0]
+    ab = np.empty((m - 1, 2))
+    ab2 = np.empty(m - 1)
+    seg_t = np.empty((m, 2))
+    arc = np.empty(m)
+    arc[0] = 0.0
+    for j in range(m - 1):
+        bx = points[j + 1, 0] - points[j, 0]
+        by = points[j + 1, 1] - points[j, 1]
+        ab[j, 0], ab[j, 1] = bx, by
+        s2 = bx * bx + by * by
+        ab2[j] = max(s2, 1e-12)
+        length = math.sqrt(s2)
+        arc[j + 1] = arc[j] + length
+        den = max(length, 1e-12)
+        seg_t[j, 0], seg_t[j, 1] = bx / den, by / den
+    seg_t[m - 1, 0], seg_t[m - 1, 1] = seg_t[m - 2, 0], seg_t[m - 2, 1]
+    unit = np.empty((m, 2))
+    for j in range(m):
+        tx, ty = tangents[j, 0], tangents[j, 1]
+        norm = math.sqrt(tx * tx + ty * ty)
+        if norm > 1e-12:
+            den = max(norm, 1e-12)
+            ux, uy = tx / den, ty / den
+        else:
+            ux, uy = math.nan, math.nan
+        unit[j, 0] = seg_t[j, 0] if math.isnan(ux) else ux
+        unit[j, 1] = seg_t[j, 1] if math.isnan(uy) else uy
+    return unit, arc, ab, ab2

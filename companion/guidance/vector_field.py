@@ -97,15 +97,14 @@ class PathTable:
         if p.ndim != 2 or p.shape[0] < 2 or p.shape[1] != 2 or not np.all(np.isfinite(p)):
             raise ValueError("PathTable.points_m must be finite, shape (M >= 2, 2)")
         t = np.gradient(p, axis=0) if tangents is None else np.asarray(tangents, dtype=float)
-        norm = np.linalg.norm(t, axis=1, keepdims=True)
-        t = np.where(norm > 1e-12, t / np.maximum(norm, 1e-12), np.nan)
-        # fill degenerate tangents from neighbouring segments
-        seg = np.diff(p, axis=0)
-        seg_t = seg / np.maximum(np.linalg.norm(seg, axis=1, keepdims=True), 1e-12)
-        fallback = np.vstack([seg_t, seg_t[-1:]])
-        t = np.where(np.isnan(t), fallback, t)
-        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(seg, axis=1))])
-        return PathTable(p, t, arc)
+        if t.shape != p.shape:
+            raise ValueError(f"PathTable.tangents must have the points' shape {p.shape}")
+        p = np.ascontiguousarray(p)
+        # unit tangents, degenerate ones filled from the neighbouring segment; arc length
+        t, arc, ab, ab2 = _k.table_arrays(p, np.ascontiguousarray(t))
+        table = PathTable(p, t, arc)
+        object.__setattr__(table, "_seg_cache", (ab, ab2))
+        return table
 
     @property
     def length_m(self) -> float:

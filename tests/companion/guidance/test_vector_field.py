@@ -202,3 +202,26 @@ def test_compiled_stretch_of_steps_is_the_stepwise_loop_bit_for_bit():
             hint, far = cmd.index, max(far, cmd.distance_m)
             state = dubins_step(state, cmd.turn_rate_rad_s, 0.02, dp)
         assert out == (state.north_m, state.east_m, state.course_rad, hint, far)
+
+
+def test_table_arrays_are_the_numpy_forms():
+    rng = np.random.default_rng(6)
+    for case in range(300):
+        m = int(rng.integers(2, 200))
+        p = np.cumsum(rng.normal(size=(m, 2)) * rng.choice([1e-8, 2.0, 1e3], size=(m, 1)), 0)
+        p[rng.integers(0, m, 2)] = p[0]  # repeated points: zero-length segments
+        t = rng.normal(size=(m, 2)) * rng.choice([1e-14, 1.0, 1e6], size=(m, 1))
+        t[rng.integers(0, m)] = [np.inf, 1.0] if case % 2 else [np.nan, 1.0]
+        table = PathTable.from_points(p, t)
+        with np.errstate(invalid="ignore"):
+            norm = np.linalg.norm(t, axis=1, keepdims=True)
+            unit = np.where(norm > 1e-12, t / np.maximum(norm, 1e-12), np.nan)
+        seg = np.diff(p, axis=0)
+        seg_t = seg / np.maximum(np.linalg.norm(seg, axis=1, keepdims=True), 1e-12)
+        unit = np.where(np.isnan(unit), np.vstack([seg_t, seg_t[-1:]]), unit)
+        np.testing.assert_array_equal(table.tangents, unit)
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(seg, axis=1))])
+        np.testing.assert_array_equal(table.arc_m, arc)
+        ab, ab2 = table._segments()
+        np.testing.assert_array_equal(ab, seg)
+        np.testing.assert_array_equal(ab2, np.maximum((seg * seg).sum(1), 1e-12))
