@@ -16,9 +16,11 @@ ones); ``s = 1`` belongs to the last non-empty span, so every curve is defined a
 from __future__ import annotations
 
 import functools
+import math
 import threading
 
 import numpy as np
+from numba import njit
 
 from companion.planning.kernels import basis_band
 
@@ -80,27 +82,57 @@ def check_knots(knots: object, n_ctrl: int, degree: int) -> np.ndarray:
             f"knots must have shape ({expected},) = n_ctrl + degree + 1 for n_ctrl={n_ctrl}, "
             f"degree={degree}; got shape {k.shape}"
         )
-    if not np.all(np.isfinite(k)):
+    code = _knots_code(k, int(degree)) if k.size else 3  # (3: k[0] raises IndexError)
+    if code == 1:
         raise ValueError("knots must be finite (found NaN or inf)")
-    if np.any(np.diff(k) < 0.0):
+    if code == 2:
         raise ValueError("knots must be non-decreasing")
-    if k[0] != 0.0 or k[-1] != 1.0:
+    if code == 3:
         raise ValueError(f"knots must span [0, 1], got [{k[0]}, {k[-1]}]")
-    if np.any(k[: degree + 1] != 0.0) or np.any(k[-degree - 1 :] != 1.0):
+    if code == 4:
         raise ValueError(
             f"knots must be clamped: the first and last degree + 1 = {degree + 1} knots must "
             "equal 0 and 1"
         )
-    interior = k[degree + 1 : -degree - 1]
-    if interior.size:
-        _, counts = np.unique(interior, return_counts=True)
-        if np.any(counts > degree) or np.any((interior == 0.0) | (interior == 1.0)):
-            raise ValueError(
-                f"knots: interior knot multiplicity must be <= degree = {degree} "
-                "(and interior knots strictly inside (0, 1))"
-            )
+    if code == 5:
+        raise ValueError(
+            f"knots: interior knot multiplicity must be <= degree = {degree} "
+            "(and interior knots strictly inside (0, 1))"
+        )
     k.setflags(write=False)
     return k
+
+
+@njit(cache=True)
+def _knots_code(k, degree):
+    """Which of :func:`check_knots` 's tests a 1-D float knot vector fails first (0: none):
+    1 not finite, 2 decreasing, 3 not on [0, 1], 4 ends not clamped, 5 an interior knot of
+    multiplicity > degree or at 0 or 1. One pass instead of a dozen numpy calls."""
+    n = k.shape[0]
+    for i in range(n):
+        if not math.isfinite(k[i]):
+            return 1
+    for i in range(n - 1):
+        if k[i + 1] - k[i] < 0.0:
+            return 2
+    if k[0] != 0.0 or k[n - 1] != 1.0:
+        return 3
+    for x in k[: degree + 1]:
+        if x != 0.0:
+            return 4
+    for x in k[-degree - 1 :]:
+        if x != 1.0:
+            return 4
+    interior = k[degree + 1 : -degree - 1]
+    run = 0
+    for i in range(interior.shape[0]):
+        x = interior[i]
+        if x == 0.0 or x == 1.0:
+            return 5
+        run = run + 1 if i and x == interior[i - 1] else 1
+        if run > degree:
+            return 5
+    return 0
 
 
 def check_parameters(s: object, name: str = "s") -> np.ndarray:
@@ -243,6 +275,23 @@ class SampledBasis:
         self.s = s_arr
         self.n_ctrl = n_ctrl
         self._finish()
+
+    @classmethod
+    def _from_band(
+        cls, degree: int, knots: np.ndarray, s: np.ndarray, first: np.ndarray, band: np.ndarray
+    ) -> SampledBasis:
+        """``SampledBasis(degree, knots, s, check=False)`` with its band (``basis_band(degree,
+        knots, s, 2)``) already computed (by a caller's compiled pass)."""
+        self = object.__new__(cls)
+        self.degree = int(degree)
+        self.knots = np.asarray(knots, dtype=float)
+        self.s = s  # the caller's float array, as it is
+        self.n_ctrl = self.knots.shape[0] - self.degree - 1
+        first.setflags(write=False)
+        band.setflags(write=False)
+        self.band = (first, band)
+        self._local = threading.local()
+        return self
 
     def _finish(self) -> None:
         first, band = basis_band_of(self.degree, self.knots, self.s, 2)

@@ -50,7 +50,15 @@ def _control_arcs(problem: CurveProblem) -> tuple[np.ndarray, np.ndarray]:
     from the cut at it (n,): ``(arc, xi)``."""
     U = np.asarray(problem.base.knots, dtype=float)
     p = problem.base.degree
-    xi = np.array([U[i + 1 : i + p + 1].mean() for i in range(problem.n)])
+    n = problem.n
+    if 0 < p < 8:  # U[i + 1 : i + p + 1].mean() for every i at once: the same sum from +0.0
+        # (numpy sums fewer than 8 values in order), over p
+        acc = np.zeros(n)
+        for j in range(1, p + 1):
+            acc += U[j : j + n]
+        xi = acc / p
+    else:
+        xi = np.array([U[i + 1 : i + p + 1].mean() for i in range(n)])
     return np.interp(xi, problem.s_geo, problem.base_arc_m), xi
 
 
@@ -83,15 +91,19 @@ def warm_start_population(
             if key <= 0.0 or key in seen:
                 continue
             seen.add(key)
+            side = (prof[:, None] * normal).reshape(-1)  # sign * prof * normal, sign = +-1
             for sign in (1.0, -1.0):
                 x = problem.x0.copy()
-                x[: 2 * k] = (sign * prof[:, None] * normal).reshape(-1)
+                x[: 2 * k] = side if sign > 0.0 else -side
                 rows.append(x)
         gaps = np.linalg.norm(np.diff(problem.P0, axis=0), axis=1)
         local = np.minimum(gaps[idx - 1], gaps[np.minimum(idx, gaps.size - 1)])
         sigma = sigma.copy()
         sigma[: 2 * k] = np.minimum(sigma[: 2 * k], 0.1 * np.repeat(local, 2))
-    while len(rows) < pop_size:
-        rows.append(problem.x0 + sigma * rng.standard_normal(problem.dim))
-    X = np.array(rows[: max(pop_size, 1)])
+    size = max(pop_size, 1)
+    X = np.empty((size, problem.dim))
+    fixed = min(len(rows), size)
+    X[:fixed] = rows[:fixed]
+    if size > fixed:  # one draw of the rest: the same normals as one row at a time
+        X[fixed:] = problem.x0 + sigma * rng.standard_normal((size - fixed, problem.dim))
     return np.clip(X, problem.bounds[:, 0], problem.bounds[:, 1])

@@ -16,9 +16,11 @@ The batched hot path (a whole population of curves at fixed samples) is
 from __future__ import annotations
 
 import bisect
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 from scipy.interpolate import BSpline
 
 from companion.planning.basis import (
@@ -69,7 +71,7 @@ class NurbsCurve:
             raise ValueError(f"control_points must be an (n, d) array of floats: {exc}") from None
         if P.ndim != 2 or P.shape[1] < 1:
             raise ValueError(f"control_points must have shape (n, d), got {P.shape}")
-        if not np.all(np.isfinite(P)):
+        if not _all_finite(P):
             raise ValueError("control_points must be finite (found NaN or inf)")
         n = P.shape[0]
         degree = check_degree(self.degree)
@@ -86,9 +88,10 @@ class NurbsCurve:
                 raise ValueError(f"weights must be an (n,) array of floats: {exc}") from None
             if w.shape != (n,):
                 raise ValueError(f"weights must have shape ({n},), got {w.shape}")
-            if not np.all(np.isfinite(w)):
+            code = _weights_code(w)
+            if code == 1:
                 raise ValueError("weights must be finite (found NaN or inf)")
-            if np.any(w <= 0.0):
+            if code == 2:
                 raise ValueError(f"weights must be > 0, got min {w.min()}")
         if self.knots is None:
             knots = clamped_uniform_knots(n, degree)
@@ -97,7 +100,7 @@ class NurbsCurve:
             knots = check_knots(self.knots, n, degree)
         P.setflags(write=False)
         w.setflags(write=False)
-        H = np.concatenate([P * w[:, None], w[:, None]], axis=1)
+        H = _homogeneous_of(P, w)  # [P * w[:, None], w[:, None]]
         H.setflags(write=False)
         object.__setattr__(self, "control_points", P)
         object.__setattr__(self, "weights", w)
@@ -114,13 +117,29 @@ class NurbsCurve:
         P = np.array(P, dtype=float)
         w = np.array(w, dtype=float)
         k = np.array(knots, dtype=float)
-        H = np.concatenate([P * w[:, None], w[:, None]], axis=1)
+        H = _homogeneous_of(P, w)
         for a in (P, w, k, H):
             a.setflags(write=False)
         object.__setattr__(self, "control_points", P)
         object.__setattr__(self, "weights", w)
         object.__setattr__(self, "degree", int(degree))
         object.__setattr__(self, "knots", k)
+        object.__setattr__(self, "_homogeneous", H)
+        return self
+
+    @classmethod
+    def _owned(
+        cls, P: np.ndarray, w: np.ndarray, degree: int, knots: np.ndarray, H: np.ndarray
+    ) -> NurbsCurve:
+        """:meth:`_trusted` of fresh float arrays this module computed (a compiled split),
+        taken as they are: ``H`` is ``[P * w[:, None], w[:, None]]``."""
+        self = object.__new__(cls)
+        for a in (P, w, knots, H):
+            a.setflags(write=False)
+        object.__setattr__(self, "control_points", P)
+        object.__setattr__(self, "weights", w)
+        object.__setattr__(self, "degree", int(degree))
+        object.__setattr__(self, "knots", knots)
         object.__setattr__(self, "_homogeneous", H)
         return self
 
@@ -280,27 +299,15 @@ class NurbsCurve:
 
         Returns (a, b) with a(t) = C(s t) and b(t) = C(s + (1 - s) t). The knot s is inserted
         until its multiplicity equals the degree (Boehm's algorithm on homogeneous points), so
-        the two control polygons reproduce the original curve exactly (to rounding).
+        the two control polygons reproduce the original curve exactly (to rounding). One
+        compiled pass (:func:`_split_kernel`; the per-replan cut calls this at 10 Hz).
         """
         u = _scalar_parameter(s, "s")
         if not 0.0 < u < 1.0:
             raise ValueError(f"s must lie strictly inside (0, 1) to split, got {u}")
         p = self.degree
-        U = self.knots.tolist()  # a dozen knots: Python floats are cheaper than numpy here
-        k = bisect.bisect_right(U, u) - 1  # U[k] <= u < U[k + 1]
-        mult = U.count(u)
-        r = max(p - mult, 0)
-        Q = _insert_knot(self._homogeneous.tolist(), U, p, u, k, mult, r)
-        UQ = U[: k + 1] + [u] * r + U[k + 1 :]
-        cut = k + r - p  # = k - mult: the control point at C(u), shared by both halves
-        left_knots = [x / u for x in UQ[: k + r + 1] + [u]]
-        right_knots = [(x - u) / (1.0 - u) for x in [u] + UQ[k - mult + 1 :]]
-        right_knots[: p + 1] = [0.0] * (p + 1)
-        left_knots[-p - 1 :] = [1.0] * (p + 1)
-        return (
-            _from_homogeneous(Q[: cut + 1], p, left_knots),
-            _from_homogeneous(Q[cut:], p, right_knots),
-        )
+        PL, wL, UL, HL, PR, wR, UR, HR = _split_kernel(self._homogeneous, self.knots, p, u)
+        return NurbsCurve._owned(PL, wL, p, UL, HL), NurbsCurve._owned(PR, wR, p, UR, HR)
 
     def insert_knot(self, u: float) -> NurbsCurve:
         """The same curve with the knot ``u`` (0 < u < 1) inserted once (Boehm's algorithm):
@@ -363,6 +370,40 @@ class NurbsCurve:
         return float(cands[int(np.argmin(d2))])
 
 
+@njit(cache=True)
+def _all_finite(P):
+    """``np.all(np.isfinite(P))`` of an (n, d) float array."""
+    for i in range(P.shape[0]):
+        for c in range(P.shape[1]):
+            if not math.isfinite(P[i, c]):
+                return False
+    return True
+
+
+@njit(cache=True)
+def _weights_code(w):
+    """The first weight test failed (0 none): 1 not finite (any), 2 not > 0 (any)."""
+    for x in w:
+        if not math.isfinite(x):
+            return 1
+    for x in w:
+        if not x > 0.0:
+            return 2
+    return 0
+
+
+@njit(cache=True)
+def _homogeneous_of(P, w):
+    """``np.concatenate([P * w[:, None], w[:, None]], axis=1)``."""
+    n, d = P.shape
+    H = np.empty((n, d + 1))
+    for i in range(n):
+        for c in range(d):
+            H[i, c] = P[i, c] * w[i]
+        H[i, d] = w[i]
+    return H
+
+
 def _scalar_parameter(value: object, name: str) -> float:
     if type(value) is float and 0.0 < value <= 1.0:
         return value  # what check_parameters returns for it (0 takes the long way: -0.0 -> 0.0)
@@ -401,6 +442,85 @@ def _insert_knot(
         Q[k + r - j - mult] = R[p - j - mult]
     Q[L + 1 : k - mult] = R[1 : k - mult - L]
     return Q
+
+
+@njit(cache=True)
+def _half(Q, lo, hi, knots):
+    """Rows lo..hi - 1 of homogeneous points ``Q`` as a curve's arrays: (P = (w P) / w, w,
+    knots, H = [P w, w]) (what :func:`_from_homogeneous` and ``_trusted`` compute)."""
+    n = hi - lo
+    d = Q.shape[1] - 1
+    P = np.empty((n, d))
+    w = np.empty(n)
+    H = np.empty((n, d + 1))
+    for i in range(n):
+        wi = Q[lo + i, d]
+        w[i] = wi
+        for c in range(d):
+            P[i, c] = Q[lo + i, c] / wi
+            H[i, c] = P[i, c] * wi
+        H[i, d] = wi
+    return P, w, knots, H
+
+
+@njit(cache=True)
+def _split_kernel(Pw, U, p, u):
+    """:meth:`NurbsCurve.split` at 0 < u < 1 of the curve with homogeneous points ``Pw`` (n,
+    d + 1) and knots ``U``: both halves' (P, w, knots, H). Boehm's insertion as
+    :func:`_insert_knot` (each new point alpha * P[i + 1] + (1 - alpha) * P[i]), then the
+    knots of both halves as the list form computes them, in one compiled pass."""
+    n, d1 = Pw.shape
+    nk = U.shape[0]
+    k = -1  # bisect_right(U, u) - 1
+    mult = 0
+    for i in range(nk):
+        if U[i] <= u:
+            k = i
+        if U[i] == u:
+            mult += 1
+    r = max(p - mult, 0)
+    Q = np.empty((n + r, d1))
+    if r == 0:
+        Q[:, :] = Pw
+    else:
+        for i in range(k - p + 1):
+            Q[i] = Pw[i]
+        for i in range(k - mult, n):
+            Q[i + r] = Pw[i]
+        R = Pw[k - p : k - mult + 1].copy()
+        L = k - p
+        for j in range(1, r + 1):
+            L = k - p + j
+            for i in range(p - j - mult + 1):
+                alpha = (u - U[L + i]) / (U[i + k + 1] - U[L + i])
+                beta = 1.0 - alpha
+                for c in range(d1):
+                    R[i, c] = alpha * R[i + 1, c] + beta * R[i, c]
+            Q[L] = R[0]
+            Q[k + r - j - mult] = R[p - j - mult]
+        for i in range(L + 1, k - mult):
+            Q[i] = R[i - L]
+    cut = k + r - p  # = k - mult: the control point at C(u), shared by both halves
+    # UQ = U[: k + 1] + [u] * r + U[k + 1 :]; left = UQ[: k + r + 1] + [u], right = [u] +
+    # UQ[k - mult + 1 :], scaled to [0, 1] and clamped
+    UQ = np.empty(nk + r)
+    UQ[: k + 1] = U[: k + 1]
+    UQ[k + 1 : k + 1 + r] = u
+    UQ[k + 1 + r :] = U[k + 1 :]
+    left = np.empty(k + r + 2)
+    for i in range(k + r + 1):
+        left[i] = UQ[i] / u
+    left[k + r + 1] = u / u
+    rest = UQ[k - mult + 1 :]
+    right = np.empty(rest.shape[0] + 1)
+    right[0] = (u - u) / (1.0 - u)
+    for i in range(rest.shape[0]):
+        right[i + 1] = (rest[i] - u) / (1.0 - u)
+    right[: p + 1] = 0.0
+    left[left.shape[0] - p - 1 :] = 1.0
+    PL, wL, UL, HL = _half(Q, 0, cut + 1, left)
+    PR, wR, UR, HR = _half(Q, cut, n + r, right)
+    return PL, wL, UL, HL, PR, wR, UR, HR
 
 
 def _from_homogeneous(Q: list[list[float]], degree: int, knots: list[float]) -> NurbsCurve:

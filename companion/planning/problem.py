@@ -76,12 +76,14 @@ the no-fly distance; about every ``vo_spacing_m`` (40 m) along [0, s_tau] for VO
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from companion.planning.basis import SampledBasis, curvature_from_derivatives
-from companion.planning.kernels import evaluate_population
+from companion.planning.kernels import basis_band, evaluate_population
 from companion.planning.nurbs import NurbsCurve
 from mission.zones import ZoneSet
 
@@ -175,6 +177,78 @@ def sample_parameters(knots: np.ndarray, per_span: int) -> np.ndarray:
     return np.concatenate([s, [1.0]])
 
 
+_SPAN_FRACTIONS: dict[int, np.ndarray] = {}
+
+
+def _span_fractions(per_span: int) -> np.ndarray:
+    """``np.linspace(0, 1, per_span + 1)[:-1]`` (what :func:`sample_parameters` spreads over
+    each span), computed once per ``per_span``."""
+    t = _SPAN_FRACTIONS.get(per_span)
+    if t is None:
+        t = np.ascontiguousarray(np.linspace(0.0, 1.0, per_span + 1)[:-1])
+        t.setflags(write=False)
+        _SPAN_FRACTIONS[per_span] = t
+    return t
+
+
+@njit(cache=True)
+def _base_geometry(P, w, knots, degree, t, stride):
+    """What ``CurveProblem.__init__`` derives from the base curve, the same operations as
+    the numpy forms (the tests hold them to each other): ``s`` =
+    :func:`sample_parameters` (the knots validated: non-decreasing), the band
+    ``basis_band(degree, knots, s, 2)``, the geometry samples (every ``stride``-th and the
+    last), the base's points there (``SampledBasis.points``: sum_b N_b w_b P_b / sum_b N_b
+    w_b, sums from +0.0 as numpy's) and the polyline arc length through them."""
+    nk = knots.shape[0]
+    u = np.empty(nk)
+    nu = 0
+    for i in range(nk):
+        if nu == 0 or knots[i] != u[nu - 1]:
+            u[nu] = knots[i]
+            nu += 1
+    per = t.shape[0]
+    m = (nu - 1) * per + 1
+    s = np.empty(m)
+    for i in range(nu - 1):
+        du = u[i + 1] - u[i]
+        for j in range(per):
+            s[i * per + j] = u[i] + t[j] * du
+    s[m - 1] = 1.0
+    first, band = basis_band(degree, knots, s, 2)
+    n_step = (m + stride - 1) // stride
+    n_geo = n_step if (m - 1) % stride == 0 else n_step + 1
+    geo = np.empty(n_geo, dtype=np.int64)
+    for a in range(n_step):
+        geo[a] = a * stride
+    geo[n_geo - 1] = m - 1
+    d = P.shape[1]
+    width = band.shape[2]
+    pts = np.empty((n_geo, d))
+    num = np.empty(d)
+    for a in range(n_geo):
+        j = geo[a]
+        f0 = first[j]
+        num[:] = 0.0
+        den = 0.0
+        for b in range(width):
+            hw = band[0, j, b] * w[f0 + b]
+            for c in range(d):
+                num[c] += hw * P[f0 + b, c]
+            den += hw
+        for c in range(d):
+            pts[a, c] = num[c] / den
+    arc = np.empty(n_geo)
+    arc[0] = 0.0
+    for a in range(1, n_geo):
+        q = 0.0
+        for c in range(d):
+            v = pts[a, c] - pts[a - 1, c]
+            q += v * v
+        seg = math.sqrt(q)
+        arc[a] = seg if a == 1 else arc[a - 1] + seg
+    return s, first, band, geo, pts, arc
+
+
 def traffic_violation(
     pts: np.ndarray, d1: np.ndarray, arc: np.ndarray, intr: Intruders, lim: PlanningLimits
 ) -> np.ndarray:
@@ -236,6 +310,32 @@ def _aggregate(v: np.ndarray) -> np.ndarray:
     return np.where(np.isnan(pos), np.inf, out)
 
 
+@njit(cache=True)
+def _assemble_kernel(f, g_kappa, g_zone, g_traffic, length, cap, cap_weight, zone_weight):
+    """``CurveProblem._assemble`` (with ``_length_violation``) row by row: the same formulas
+    (the zone term weighted where positive, the length cap's term, +inf for NaN or a
+    non-finite cost), (f (N,), g (N, 4))."""
+    N = f.shape[0]
+    f_out = np.empty(N)
+    g = np.empty((N, N_CONSTRAINTS))
+    capped = math.isfinite(cap)
+    for i in range(N):
+        gz = g_zone[i]
+        if zone_weight != 1.0 and gz > 0.0:
+            gz = zone_weight * gz
+        g_len = -1.0
+        if capped:
+            g_len = cap_weight * (length[i] - cap)
+            if g_len != g_len:
+                g_len = np.inf
+        g[i, 0] = g_kappa[i]
+        g[i, 1] = gz
+        g[i, 2] = g_traffic[i]
+        g[i, 3] = g_len
+        f_out[i] = f[i] if math.isfinite(f[i]) else np.inf
+    return f_out, g
+
+
 class CurveProblem:
     """Batched cost and constraints for variations of one base curve (see module docstring)."""
 
@@ -279,36 +379,44 @@ class CurveProblem:
         chord = float(np.linalg.norm(P[-1] - P[0]))
         if lam_bounds_m is None:
             lam_bounds_m = (20.0, max(60.0, 0.45 * max(chord, 1.0)))
-        lo_b = [[-limits.dp_bound_m, limits.dp_bound_m]] * (2 * k)
-        lo_b += [[-limits.dw_bound, limits.dw_bound]] * k
-        x0 = [0.0] * (3 * k)
+        dim = 3 * k + self.has_start + self.has_goal
+        bounds = np.empty((dim, 2))
+        bounds[: 2 * k] = (-limits.dp_bound_m, limits.dp_bound_m)
+        bounds[2 * k : 3 * k] = (-limits.dw_bound, limits.dw_bound)
+        x0 = np.zeros(dim)
+        col = 3 * k
         if self.has_start:
             s_pt, s_yaw = start_pose
             self.d_start = np.array([np.cos(s_yaw), np.sin(s_yaw)])
             self.s_pt = np.asarray(s_pt, dtype=float)[:2]
             lam1 = float(np.dot(P[2] - self.s_pt, self.d_start))
-            lo_b.append([min(lam_bounds_m[0], lam1), max(lam_bounds_m[1], lam1)])
-            x0.append(lam1)
+            bounds[col] = (min(lam_bounds_m[0], lam1), max(lam_bounds_m[1], lam1))
+            x0[col] = lam1
+            col += 1
         if self.has_goal:
             g_pt, g_yaw = goal_pose
             self.d_goal = np.array([np.cos(g_yaw), np.sin(g_yaw)])
             self.g_pt = np.asarray(g_pt, dtype=float)[:2]
             lam2 = float(np.dot(self.g_pt - P[n - 3], self.d_goal))
-            lo_b.append([min(lam_bounds_m[0], lam2), max(lam_bounds_m[1], lam2)])
-            x0.append(lam2)
-        self.bounds = np.asarray(lo_b, dtype=float).reshape(-1, 2)
-        self.x0 = np.asarray(x0, dtype=float)
-        self.dim = self.x0.size
-        self.s = sample_parameters(base.knots, limits.samples_per_span)
-        self.basis = SampledBasis(base.degree, base.knots, self.s, check=False)
-        m = self.s.size
+            bounds[col] = (min(lam_bounds_m[0], lam2), max(lam_bounds_m[1], lam2))
+            x0[col] = lam2
+        self.bounds = bounds
+        self.x0 = x0
+        self.dim = dim
+        # the samples, the banded basis there, the geometry samples and the base curve's
+        # points and arc length at them, in one compiled pass (:func:`_base_geometry`)
         stride = max(1, int(limits.geometry_stride))
-        self.geo_idx = np.unique(np.concatenate([np.arange(0, m, stride), [m - 1]]))
-        self.s_geo = self.s[self.geo_idx]
-        pts0 = self.basis.points(self.P0, self.w0)
-        self.base_points_m = pts0[self.geo_idx]
-        seg0 = np.linalg.norm(np.diff(self.base_points_m, axis=0), axis=1)
-        arc0 = np.concatenate([[0.0], np.cumsum(seg0)])
+        knots = np.ascontiguousarray(base.knots, dtype=float)
+        t = _span_fractions(limits.samples_per_span)
+        w = np.ascontiguousarray(self.w0)
+        s, first, band, geo_idx, pts_geo, arc0 = _base_geometry(
+            P, w, knots, int(base.degree), t, stride
+        )
+        self.s = s
+        self.basis = SampledBasis._from_band(base.degree, base.knots, s, first, band)
+        self.geo_idx = geo_idx
+        self.s_geo = s[geo_idx]
+        self.base_points_m = pts_geo
         # VO samples (indices into the geometry samples): those that can lie within s_tau
         # (base arc with a margin), about ``vo_spacing_m`` apart
         s_tau = limits.airspeed_m_s * limits.horizon_s
@@ -320,8 +428,8 @@ class CurveProblem:
         self.base_arc_m = arc0  # (len(geo_idx),) arc length of the base at the s_geo samples
         self.base_length_m = float(arc0[-1])
         self.length_cap_m = np.inf
-        if goal_pose is not None:
-            way = float(np.linalg.norm(np.asarray(goal_pose[0], dtype=float)[:2] - pts0[0]))
+        if goal_pose is not None:  # pts_geo[0] is the base's point at s = 0
+            way = float(np.linalg.norm(np.asarray(goal_pose[0], dtype=float)[:2] - pts_geo[0]))
             turn = 2.0 * np.pi * limits.min_turn_radius_m
             self.length_cap_m = limits.length_cap_factor * (way + turn)
 
@@ -445,7 +553,10 @@ class CurveProblem:
             gz = _aggregate(self._zone_violation(pts))
         else:
             gz = np.full(X.shape[0], -1.0)
-        return self._assemble(f, gk, gz, gv, length)
+        lim = self.limits  # _assemble's formulas, in one compiled pass
+        cap = float(self.length_cap_m)
+        weights = float(lim.length_cap_weight), float(lim.zone_weight)
+        return _assemble_kernel(f, gk, gz, gv, length, cap, *weights)
 
     def evaluate_numpy(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`evaluate` term by term in numpy (reference for the compiled kernel)."""

@@ -20,10 +20,12 @@ raw derivatives as the optimisation problem.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from companion.planning.initial_path import LegPlan, refine
 from companion.planning.nurbs import NurbsCurve
@@ -32,6 +34,166 @@ from companion.state import Waypoint
 __all__ = ["CurveTable", "MissionProgress"]
 
 PROJECTION_WINDOW_M = 250.0
+
+
+# The per-replan cut (projection, parameter at an arc length, the table of the tail) works on a
+# few hundred samples; as numpy expressions each step is a dozen calls on small arrays. The
+# kernels below are the same IEEE operations in the same order, one compiled pass each (no
+# fast-math), so the results are the same bits; the tests hold them to the numpy forms.
+
+
+def _floats(a: object) -> np.ndarray:
+    """``a`` as a float64 array (no copy when it is one): what the kernels compile for."""
+    return a if type(a) is np.ndarray and a.dtype == np.float64 else np.asarray(a, dtype=float)
+
+
+@njit(cache=True)
+def _clip01(x: float) -> float:
+    """``np.clip(x, 0.0, 1.0)`` of one float (NaN passes through)."""
+    if x != x:
+        return x
+    y = x if x > 0.0 else 0.0
+    return y if y < 1.0 else 1.0
+
+
+@njit(cache=True)
+def _project_kernel(points, arc, window_m, px, py):
+    """The nearest segment point over the first ``window_m`` of a table: ``(k, f_0, a_0, arc
+    at it)``, k the segment (first minimum of the squared distance, a NaN first), f_0 the
+    first segment's fraction (clipped to [0, 1]) and a_0 its along-segment product."""
+    m = arc.shape[0]
+    lo, hi = 0, m  # np.searchsorted(arc, window_m) (side "left")
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if arc[mid] < window_m:
+            lo = mid + 1
+        else:
+            hi = mid
+    n = min(max(2, lo + 1), m)
+    k = -1
+    best = 0.0
+    fk = 0.0
+    f0 = 0.0
+    num0 = 0.0
+    for i in range(n - 1):
+        ax = points[i, 0]
+        ay = points[i, 1]
+        bx = points[i + 1, 0] - ax
+        by = points[i + 1, 1] - ay
+        den = 0.0
+        den += bx * bx
+        den += by * by
+        if not (den >= 1e-12 or den != den):  # np.maximum(den, 1e-12)
+            den = 1e-12
+        num = 0.0  # numpy's sums start from +0.0
+        num += (px - ax) * bx
+        num += (py - ay) * by
+        f = _clip01(num / den)
+        if i == 0:
+            f0 = f
+            num0 = num
+        dx = ax + f * bx - px
+        dy = ay + f * by - py
+        d2 = 0.0
+        d2 += dx * dx
+        d2 += dy * dy
+        if d2 != d2:  # argmin: the first NaN
+            k = i
+            fk = f
+            break
+        if k < 0 or d2 < best:
+            k = i
+            best = d2
+            fk = f
+    return k, f0, num0, arc[k] + fk * (arc[k + 1] - arc[k])
+
+
+@njit(cache=True)
+def _interp_kernel(x, xp, fp):
+    """``np.interp(x, xp, fp)`` of one float, numpy's formula (xp increasing, len >= 2)."""
+    n = xp.shape[0]
+    if x != x:
+        return x
+    lo, hi = 0, n  # bisect_right(xp, x)
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if x >= xp[mid]:
+            lo = mid + 1
+        else:
+            hi = mid
+    j = lo - 1
+    if j == -1:
+        return fp[0]
+    if j >= n - 1:
+        return fp[n - 1]
+    if xp[j] == x:
+        return fp[j]
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+    res = slope * (x - xp[j]) + fp[j]
+    if res != res:
+        res = slope * (x - xp[j + 1]) + fp[j + 1]
+        if res != res and fp[j] == fp[j + 1]:
+            res = fp[j]
+    return res
+
+
+@njit(cache=True)
+def _arc_into(points, arc):
+    """``arc`` (m,) = 0, then the cumulative sum of the segment lengths of ``points`` (m, d)
+    (each the square root of the summed squared coordinate differences)."""
+    m, d = points.shape
+    if m:
+        arc[0] = 0.0
+    acc = 0.0
+    for i in range(m - 1):
+        q = 0.0  # numpy's sums start from +0.0
+        for c in range(d):
+            v = points[i + 1, c] - points[i, c]
+            q += v * v
+        acc = math.sqrt(q) if i == 0 else acc + math.sqrt(q)
+        arc[i + 1] = acc
+
+
+@njit(cache=True)
+def _arc_kernel(points):
+    arc = np.empty(points.shape[0])
+    _arc_into(points, arc)
+    return arc
+
+
+@njit(cache=True)
+def _after_cut_kernel(s, points, tangents, s_cut, cp):
+    """The samples of the tail beyond ``s_cut`` (``CurveTable.after_cut``): s', points,
+    tangents (the tail's start in front, ``cp`` its first two control points) and arc."""
+    thr = s_cut + 1e-12
+    m = s.shape[0]
+    d = points.shape[1]
+    dt = tangents.shape[1]
+    cnt = 0
+    for i in range(m):
+        if s[i] > thr:
+            cnt += 1
+    s_new = np.empty(cnt + 1)
+    pts = np.empty((cnt + 1, d))
+    tan = np.empty((cnt + 1, dt))
+    s_new[0] = 0.0
+    for c in range(d):
+        pts[0, c] = cp[0, c]
+    for c in range(dt):
+        tan[0, c] = cp[1, c] - cp[0, c]
+    den = 1.0 - s_cut
+    j = 1
+    for i in range(m):
+        if s[i] > thr:
+            s_new[j] = (s[i] - s_cut) / den
+            for c in range(d):
+                pts[j, c] = points[i, c]
+            for c in range(dt):
+                tan[j, c] = tangents[i, c]
+            j += 1
+    arc = np.empty(cnt + 1)
+    _arc_into(pts, arc)
+    return s_new, pts, tan, arc
 
 
 @dataclass(frozen=True)
@@ -52,42 +214,31 @@ class CurveTable:
 
     @staticmethod
     def from_samples(s: np.ndarray, points_m: np.ndarray, tangents: np.ndarray) -> CurveTable:
-        """From samples already evaluated (e.g. the optimisation problem's)."""
-        ab = points_m[1:] - points_m[:-1]
-        ab2 = (ab * ab).sum(1)
-        arc = np.concatenate([[0.0], np.cumsum(np.sqrt(ab2))])
-        table = CurveTable(s, points_m, arc, tangents)
-        object.__setattr__(table, "_seg_cache", (ab, ab2))  # for project(), computed anyway
-        return table
+        """From samples already evaluated (e.g. the optimisation problem's): the arc length
+        is the cumulative sum of the segment lengths."""
+        return CurveTable(s, points_m, _arc_kernel(_floats(points_m)), tangents)
 
     @property
     def length_m(self) -> float:
         return float(self.arc_m[-1])
 
     def param_at(self, arc_m: float) -> float:
-        """The curve parameter at an arc length (linear between samples)."""
-        return float(np.interp(arc_m, self.arc_m, self.s))
-
-    def _segments(self) -> tuple[np.ndarray, np.ndarray]:
-        """(segment vectors (m - 1, 2), their squared lengths), cached."""
-        seg = self.__dict__.get("_seg_cache")
-        if seg is None:
-            ab = self.points_m[1:] - self.points_m[:-1]
-            seg = (ab, (ab * ab).sum(1))
-            object.__setattr__(self, "_seg_cache", seg)
-        return seg
+        """The curve parameter at an arc length (linear between samples; ``np.interp``)."""
+        if self.arc_m.shape[0] < 2:
+            return float(np.interp(arc_m, self.arc_m, self.s))
+        return float(_interp_kernel(float(arc_m), _floats(self.arc_m), _floats(self.s)))
 
     def after_cut(self, s_cut: float, tail: NurbsCurve) -> CurveTable:
         """The table of ``tail`` (the curve split at ``s_cut``) from this one, without
         re-evaluating: same geometry, s' = (s - s_cut) / (1 - s_cut)."""
-        keep = (self.s > s_cut + 1e-12).nonzero()[0]  # take() rows: cheaper than a mask
-        s_new = np.concatenate([[0.0], (self.s.take(keep) - s_cut) / (1.0 - s_cut)])
-        cp = tail.control_points[:, :2]
-        return CurveTable.from_samples(
-            s_new,
-            np.concatenate([cp[:1], self.points_m.take(keep, axis=0)]),
-            np.concatenate([cp[1:2] - cp[:1], self.tangents.take(keep, axis=0)]),
+        s_new, pts, tan, arc = _after_cut_kernel(
+            _floats(self.s),
+            _floats(self.points_m),
+            _floats(self.tangents),
+            float(s_cut),
+            tail.control_points[:2, :2],
         )
+        return CurveTable(s_new, pts, arc, tan)
 
     def project(self, pos: np.ndarray, window_m: float = PROJECTION_WINDOW_M) -> float:
         """Arc length (m) of the point closest to ``pos``, searched only over the first
@@ -95,15 +246,19 @@ class CurveTable:
         ahead wherever the path comes back near itself (a loop). Negative (the along-track
         distance) when the aircraft is behind the curve's start, so that a cut computed from
         it waits for the aircraft instead of running ahead of it at airspeed."""
-        n = min(max(2, int(self.arc_m.searchsorted(window_m)) + 1), len(self.arc_m))
-        ab, ab2 = self._segments()
-        a, ab, arc = self.points_m[: n - 1], ab[: n - 1], self.arc_m[:n]
-        f = np.clip(((pos - a) * ab).sum(1) / np.maximum(ab2[: n - 1], 1e-12), 0.0, 1.0)
-        d2 = ((a + f[:, None] * ab - pos) ** 2).sum(1)
-        k = int(d2.argmin())
-        if k == 0 and f[0] <= 0.0:
-            return float(min(0.0, ((pos - a[0]) * ab[0]).sum() / max(np.linalg.norm(ab[0]), 1e-9)))
-        return float(arc[k] + f[k] * (arc[k + 1] - arc[k]))
+        if self.arc_m.shape[0] < 2:
+            raise ValueError("a table needs two samples to project onto")
+        k, f0, along0, arc = _project_kernel(
+            _floats(self.points_m),
+            _floats(self.arc_m),
+            float(window_m),
+            float(pos[0]),
+            float(pos[1]),
+        )
+        if k == 0 and f0 <= 0.0:  # behind the start (every step: the cut is ahead of it)
+            b = self.points_m[1] - self.points_m[0]  # np.linalg.norm(b) is sqrt(b.dot(b))
+            return float(min(0.0, along0 / max(math.sqrt(b.dot(b)), 1e-9)))
+        return float(arc)
 
 
 class MissionProgress:
@@ -123,6 +278,11 @@ class MissionProgress:
         self.head: tuple[NurbsCurve, ...] = ()  # committed pieces behind the cut
         self.table = self.leg_tables[0]
         self.static_ok = self.legs[0].feasible  # curvature and zones hold on the current curve
+        # per waypoint and leg, fixed for the mission: position (2,), goal direction (2,)
+        self._wp_pos = [wp.position_m for wp in self.waypoints]
+        self._goal_dir = [
+            np.array([np.cos(leg.yaw_goal_rad), np.sin(leg.yaw_goal_rad)]) for leg in self.legs
+        ]
 
     @property
     def goal_pose(self) -> tuple[np.ndarray, float]:
@@ -134,9 +294,8 @@ class MissionProgress:
         waypoint along its leg's goal yaw) once the cut point is on a later leg."""
         while self.next_waypoint < len(self.waypoints):
             wp = self.waypoints[self.next_waypoint]
-            leg = self.legs[self.next_waypoint - 1]
-            d = pos - wp.position_m
-            along = float(np.dot(d, [np.cos(leg.yaw_goal_rad), np.sin(leg.yaw_goal_rad)]))
+            d = pos - self._wp_pos[self.next_waypoint]
+            along = float(np.dot(d, self._goal_dir[self.next_waypoint - 1]))
             near = np.hypot(d[0], d[1]) <= wp.acceptance_radius_m
             passed = self.leg >= self.next_waypoint and along >= 0.0
             if not (near or passed):

@@ -17,11 +17,13 @@ asked of a conflict that can no longer be avoided.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
+from numba import njit
 
-from companion.planning.problem import Intruders, PlanningLimits, traffic_violation
+from companion.planning.problem import Intruders, PlanningLimits
 from companion.planning.progress import CurveTable
 from companion.state import Track
 
@@ -37,47 +39,184 @@ def intruders_at_cut(
     flags: set[str],
 ) -> Intruders:
     """The intruders the replan at ``now`` plans against (module docstring)."""
-    rows = []
+    pos_n, pos_e = float(pos[0]), float(pos[1])
+    vo = lim.vo_radius_m
+    t_at = t_cut if lim.use_vo else now
+    P, V, R = [], [], []
+    inside = False
     for tr in tracks:
         p0, v = tr.position_ned_m[:2], tr.velocity_ned_m_s[:2]
-        if not (np.all(np.isfinite(p0)) and np.all(np.isfinite(v)) and np.isfinite(tr.t_s)):
+        if not (_finite(p0) and _finite(v) and math.isfinite(tr.t_s)):
             flags.add("bad_track")
             continue
-        dist = float(np.hypot(*(p0 - pos)))
+        dist = float(np.hypot(float(p0[0]) - pos_n, float(p0[1]) - pos_e))
         if dist > lim.view_range_m:
             continue
-        rows.append((tr.predict(t_cut if lim.use_vo else now).position_ned_m[:2], v, dist))
-    if not rows:
+        P.append(tr.predict(t_at).position_ned_m[:2])
+        V.append(v)
+        inside |= dist < vo
+        R.append(0.9 * dist if dist < vo else vo)
+    if not P:
         return Intruders.empty()
-    P = np.array([r[0] for r in rows])
-    V = np.array([r[1] for r in rows], dtype=float)
-    dist = np.array([r[2] for r in rows])
-    R = np.full(len(rows), lim.vo_radius_m)
-    inside = dist < lim.vo_radius_m
-    if inside.any():
+    if inside:
         flags.add("intruder_inside_safe_radius")
-        R = np.where(inside, 0.9 * dist, R)
-    return Intruders(P, V, R)
+    return Intruders(np.array(P), np.array(V, dtype=float), np.array(R))
+
+
+def _finite(a) -> bool:
+    """``np.all(np.isfinite(a))`` of a track's (2,) slice."""
+    if len(a) == 2:
+        return math.isfinite(a[0]) and math.isfinite(a[1])
+    return bool(np.all(np.isfinite(a)))
+
+
+@njit(cache=True)
+def _max_nan(x: float, lo: float) -> float:
+    """``np.maximum(x, lo)`` of floats (a NaN x passes through)."""
+    return x if (x >= lo or x != x) else lo
+
+
+@njit(cache=True)
+def _clip(x: float, lo: float, hi: float) -> float:
+    """``np.clip(x, lo, hi)`` of floats: min(max(x, lo), hi), a NaN passing through."""
+    if x != x:
+        return x
+    y = x if x > lo else lo
+    if y != y:
+        return y
+    return y if y < hi else hi
+
+
+@njit(cache=True)
+def _sample_index(arc, marks):
+    """``np.unique(np.minimum(np.searchsorted(arc, marks), arc.size - 1))``: the first sample
+    at or beyond each mark, each once, in increasing order."""
+    m = arc.shape[0]
+    found = np.empty(marks.shape[0], dtype=np.int64)
+    ordered = True
+    for q in range(marks.shape[0]):
+        key = marks[q]
+        lo, hi = 0, m
+        while lo < hi:  # numpy's order: NaN after everything
+            mid = (lo + hi) // 2
+            a = arc[mid]
+            if a < key or (key != key and a == a):
+                lo = mid + 1
+            else:
+                hi = mid
+        found[q] = min(lo, m - 1)
+        if q and found[q] < found[q - 1]:
+            ordered = False
+    if not ordered:
+        return np.unique(found)
+    out = np.empty(marks.shape[0], dtype=np.int64)
+    cnt = 0
+    for q in range(marks.shape[0]):
+        if cnt == 0 or found[q] != out[cnt - 1]:
+            out[cnt] = found[q]
+            cnt += 1
+    return out[:cnt]
+
+
+@njit(cache=True)
+def _table_traffic(pts, tan, arc, idx, ipos, ivel, radius, params):
+    """:func:`~companion.planning.problem.traffic_violation` of one table's samples ``idx``
+    (1, len(idx), I): the same operations per sample and intruder, in the same order.
+    ``params`` = (airspeed, horizon, use_vo, remaining_horizon, min_h, max_h, whole_path)."""
+    airspeed, horizon = params[0], params[1]
+    use_vo, remaining = params[2] != 0.0, params[3] != 0.0
+    h_min, h_max, whole = params[4], params[5], params[6] != 0.0
+    reach = airspeed * horizon
+    n_i = ipos.shape[0]
+    out = np.empty((1, idx.shape[0], n_i))
+    for jj in range(idx.shape[0]):
+        j = idx[jj]
+        pn = pts[j, 0]
+        pe = pts[j, 1]
+        if not use_vo:
+            for q in range(n_i):
+                dn = ipos[q, 0] - pn
+                de = ipos[q, 1] - pe
+                out[0, jj, q] = radius[q] - math.sqrt(dn * dn + de * de)
+            continue
+        t = arc[j] / airspeed
+        dn1 = tan[j, 0]
+        de1 = tan[j, 1]
+        scale = airspeed / _max_nan(math.sqrt(dn1 * dn1 + de1 * de1), 1e-12)
+        h = _clip(horizon - t, h_min, h_max) if remaining else horizon
+        far = not (whole and remaining) and not (arc[j] <= reach)
+        for q in range(n_i):
+            ivn = ivel[q, 0]
+            ive = ivel[q, 1]
+            px = ipos[q, 0] + t * ivn - pn
+            py = ipos[q, 1] + t * ive - pe
+            vx = dn1 * scale - ivn
+            vy = de1 * scale - ive
+            vv = _max_nan(vx * vx + vy * vy, 1e-12)
+            ts = _clip((px * vx + py * vy) / vv, 0.0, h)
+            px -= ts * vx
+            py -= ts * vy
+            v = radius[q] - math.sqrt(px * px + py * py)
+            out[0, jj, q] = -np.inf if far else v
+    return out
+
+
+_MARKS: dict = {}
+
+
+def _horizon_marks(lim: PlanningLimits) -> np.ndarray:
+    """``np.arange(0, 1.2 x the horizon's reach, vo_spacing_m)``, fixed per limits."""
+    key = (lim.airspeed_m_s, lim.horizon_s, lim.vo_spacing_m)
+    marks = _MARKS.get(key)
+    if marks is None:
+        marks = np.arange(0.0, 1.2 * lim.airspeed_m_s * lim.horizon_s, lim.vo_spacing_m)
+        marks.setflags(write=False)
+        if len(_MARKS) < 64:
+            _MARKS[key] = marks
+    return marks
+
+
+def _f64(a: object) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=float)
 
 
 def traffic_ok(table: CurveTable, intr: Intruders, lim: PlanningLimits) -> tuple[bool, float]:
     """(no traffic violation, summed violation) of the curve sampled in ``table``: a curve
     whose zones and curvature were checked when it was accepted, re-checked against moving
     traffic without building a problem. VO on, samples every ``vo_spacing_m`` (up to 1.2 x
-    the horizon's reach unless ``vo_whole_path``) are checked."""
+    the horizon's reach unless ``vo_whole_path``) are checked. The violations are
+    :func:`~companion.planning.problem.traffic_violation` 's, computed in one compiled pass
+    (:func:`_table_traffic`, the same bits); their positive parts are summed by numpy."""
     if len(intr) == 0:
         return True, 0.0
-    arc = table.arc_m
+    arc = _f64(table.arc_m)
     if lim.use_vo and lim.vo_whole_path and lim.vo_remaining_horizon:
         marks = np.arange(0.0, arc[-1] + lim.vo_spacing_m, lim.vo_spacing_m)
-        idx = np.unique(np.minimum(np.searchsorted(arc, marks), arc.size - 1))
+        idx = _sample_index(arc, _f64(marks))
     elif lim.use_vo:
-        marks = np.arange(0.0, 1.2 * lim.airspeed_m_s * lim.horizon_s, lim.vo_spacing_m)
-        idx = np.unique(np.minimum(np.searchsorted(arc, marks), arc.size - 1))
+        idx = _sample_index(arc, _horizon_marks(lim))
     else:
         idx = np.arange(arc.size)
-    v = traffic_violation(
-        table.points_m[None, idx], table.tangents[None, idx], arc[None, idx], intr, lim
+    params = np.array(
+        [
+            lim.airspeed_m_s,
+            lim.horizon_s,
+            float(lim.use_vo),
+            float(lim.vo_remaining_horizon),
+            lim.vo_min_horizon_s,
+            lim.vo_max_horizon_s,
+            float(lim.vo_whole_path),
+        ]
+    )
+    v = _table_traffic(
+        _f64(table.points_m),
+        _f64(table.tangents),
+        arc,
+        idx,
+        _f64(intr.pos_m).reshape(-1, 2),
+        _f64(intr.vel_m_s).reshape(-1, 2),
+        _f64(intr.radius_m).reshape(-1),
+        params,
     )
     viol = float(np.maximum(v, 0.0).sum())
     return viol == 0.0, viol

@@ -1,0 +1,607 @@
+"""The compiled and Python-float fast paths around the optimiser, held bit for bit to the numpy
+forms they replaced (kept here, verbatim, as the oracles).
+
+Each test draws many random inputs (curves with repeated knots and far from the origin, tables
+with coincident samples, aircraft behind the start, intruders inside the VO radius) and asserts
+exact equality of every output array (``tobytes``), not closeness: a reordered sum or a fused
+multiply-add in a kernel changes last bits and fails here.
+"""
+
+from __future__ import annotations
+
+import bisect
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from companion.planning import basis as basis_mod
+from companion.planning import candidates as cand_mod
+from companion.planning import nurbs as nurbs_mod
+from companion.planning import problem as problem_mod
+from companion.planning.basis import SampledBasis, check_knots, clamped_uniform_knots
+from companion.planning.nurbs import NurbsCurve
+from companion.planning.problem import (
+    CurveProblem,
+    Intruders,
+    PlanningLimits,
+    sample_parameters,
+    traffic_violation,
+)
+from companion.planning.progress import CurveTable
+from companion.planning.traffic import intruders_at_cut, traffic_ok
+from companion.state import Track
+
+LIM = PlanningLimits()
+
+
+def same(a, b) -> bool:
+    """Bit-identical: same type of result, shape, dtype and bytes (NaNs and signed zeros
+    included)."""
+    if isinstance(a, float) or isinstance(b, float):
+        return type(a) is type(b) and np.float64(a).tobytes() == np.float64(b).tobytes()
+    a, b = np.asarray(a), np.asarray(b)
+    return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
+
+
+def test_same_sees_one_ulp_and_a_signed_zero():
+    x = np.linspace(0.1, 1.0, 7)
+    y = x.copy()
+    y[3] = np.nextafter(y[3], 2.0)
+    assert same(x, x.copy()) and not same(x, y)
+    assert not same(np.array([0.0]), np.array([-0.0])) and not same(0.0, -0.0)
+
+
+# ---------------------------------------------------------------------------- random inputs
+
+
+def random_knots(rng, n: int, p: int) -> np.ndarray:
+    inner = np.sort(rng.random(n - p - 1))
+    if inner.size >= 2 and rng.random() < 0.4:  # repeated interior knots (multiplicity <= p)
+        j = int(rng.integers(inner.size))
+        reps = int(rng.integers(1, p + 1))
+        inner[j : j + reps] = inner[j]
+        inner = np.sort(inner)
+    if rng.random() < 0.3:
+        return clamped_uniform_knots(n, p)
+    return np.concatenate([np.zeros(p + 1), inner, np.ones(p + 1)])
+
+
+def random_curve(rng, d: int = 2, n: int | None = None, p: int | None = None) -> NurbsCurve:
+    n = int(rng.integers(4, 20)) if n is None else n
+    p = int(rng.integers(1, min(5, n - 1) + 1)) if p is None else p
+    offset = rng.choice([0.0, 1e3, 3e4]) * rng.normal(size=d)
+    P = offset + np.cumsum(rng.normal(size=(n, d)) * rng.choice([5.0, 100.0, 400.0]), axis=0)
+    if rng.random() < 0.2:
+        P[0] = 0.0  # exact zeros (a waypoint at the origin)
+    w = np.ones(n) if rng.random() < 0.5 else rng.uniform(0.3, 3.0, n)
+    return NurbsCurve(P, w, p, random_knots(rng, n, p))
+
+
+def random_table(rng) -> CurveTable:
+    curve = random_curve(rng)
+    if rng.random() < 0.5:
+        return CurveTable.of_curve(curve, int(rng.integers(2, 300)))
+    s = sample_parameters(curve.knots, int(rng.integers(1, 33)))
+    pts, d1 = curve.evaluate(s), curve.derivative(s)
+    if rng.random() < 0.3:  # coincident samples (zero-length segments)
+        j = int(rng.integers(1, s.size))
+        pts[j] = pts[j - 1]
+    return CurveTable.from_samples(s, pts, d1)
+
+
+def random_intruders(rng, near: np.ndarray, count: int | None = None) -> Intruders:
+    count = int(rng.integers(1, 5)) if count is None else count
+    pos = near + rng.normal(size=(count, 2)) * rng.choice([50.0, 500.0, 2000.0])
+    vel = rng.normal(size=(count, 2)) * 25.0
+    if rng.random() < 0.2:
+        vel[0] = 0.0
+    radius = np.where(rng.random(count) < 0.2, rng.uniform(5, 75, count), 75.0)
+    return Intruders(pos, vel, radius)
+
+
+# ---------------------------------------------------------------------------- progress
+
+
+def project_old(table: CurveTable, pos: np.ndarray, window_m: float = 250.0) -> float:
+    n = min(max(2, int(table.arc_m.searchsorted(window_m)) + 1), len(table.arc_m))
+    ab = table.points_m[1:] - table.points_m[:-1]
+    ab2 = (ab * ab).sum(1)
+    a, ab, arc = table.points_m[: n - 1], ab[: n - 1], table.arc_m[:n]
+    f = np.clip(((pos - a) * ab).sum(1) / np.maximum(ab2[: n - 1], 1e-12), 0.0, 1.0)
+    d2 = ((a + f[:, None] * ab - pos) ** 2).sum(1)
+    k = int(d2.argmin())
+    if k == 0 and f[0] <= 0.0:
+        return float(min(0.0, ((pos - a[0]) * ab[0]).sum() / max(np.linalg.norm(ab[0]), 1e-9)))
+    return float(arc[k] + f[k] * (arc[k + 1] - arc[k]))
+
+
+def arc_old(points_m: np.ndarray) -> np.ndarray:
+    ab = points_m[1:] - points_m[:-1]
+    return np.concatenate([[0.0], np.cumsum(np.sqrt((ab * ab).sum(1)))])
+
+
+def after_cut_old(table: CurveTable, s_cut: float, tail: NurbsCurve):
+    keep = (table.s > s_cut + 1e-12).nonzero()[0]
+    s_new = np.concatenate([[0.0], (table.s.take(keep) - s_cut) / (1.0 - s_cut)])
+    cp = tail.control_points[:, :2]
+    pts = np.concatenate([cp[:1], table.points_m.take(keep, axis=0)])
+    tan = np.concatenate([cp[1:2] - cp[:1], table.tangents.take(keep, axis=0)])
+    return s_new, pts, arc_old(pts), tan
+
+
+def test_projection_parameter_and_table_after_a_cut_match_the_numpy_forms():
+    rng = np.random.default_rng(11)
+    behind = 0
+    for _ in range(600):
+        tab = random_table(rng)
+        assert same(tab.arc_m, arc_old(np.asarray(tab.points_m)))
+        for _ in range(4):
+            j = int(rng.integers(tab.s.size))
+            pos = tab.points_m[j] + rng.normal(size=2) * rng.choice([0.0, 1.0, 30.0, 300.0])
+            if rng.random() < 0.3:  # behind the start, along the first segment
+                pos = tab.points_m[0] - rng.uniform(0, 10) * (tab.points_m[1] - tab.points_m[0])
+            window = float(rng.choice([250.0, 1e-3, 1e6]))
+            new, old = tab.project(pos, window), project_old(tab, pos, window)
+            assert same(new, old), (new, old)
+            behind += new <= 0.0
+            arc = float(rng.choice([-5.0, 0.0, tab.length_m, tab.length_m + 1.0]))
+            arc = arc if rng.random() < 0.3 else float(rng.uniform(0.0, tab.length_m))
+            if rng.random() < 0.1:
+                arc = float(tab.arc_m[int(rng.integers(tab.arc_m.size))])  # on a sample
+            assert same(tab.param_at(arc), float(np.interp(arc, tab.arc_m, tab.s)))
+        s_cut = float(rng.uniform(0.001, 0.999))
+        if rng.random() < 0.1:
+            s_cut = float(tab.s[int(rng.integers(1, tab.s.size - 1))]) if tab.s.size > 2 else 0.5
+        curve = random_curve(rng)
+        cut = tab.after_cut(s_cut, curve)
+        for a, b in zip(
+            (cut.s, cut.points_m, cut.arc_m, cut.tangents),
+            after_cut_old(tab, s_cut, curve),
+            strict=True,
+        ):
+            assert same(a, b)
+    assert behind > 100  # the fallback branch (aircraft behind the start) was exercised
+
+
+def test_projection_ties_take_the_first_segment_as_argmin():
+    pts = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0], [0.0, 2.0]])
+    tab = CurveTable.from_samples(np.linspace(0.0, 1.0, 5), pts, np.diff(pts, axis=0, append=0))
+    pos = np.array([5.0, 5.0])  # 5 m from three segments
+    assert same(tab.project(pos, 1e3), project_old(tab, pos, 1e3)) and tab.project(pos, 1e3) == 5.0
+
+
+# ---------------------------------------------------------------------------- nurbs
+
+
+def _insert_knot_old(Pw, U, p, u, k, mult, r):
+    n = len(Pw)
+    if r == 0:
+        return list(Pw)
+    Q: list = [None] * (n + r)
+    Q[: k - p + 1] = Pw[: k - p + 1]
+    Q[k - mult + r :] = Pw[k - mult :]
+    R = Pw[k - p : k - mult + 1]
+    L = k - p
+    for j in range(1, r + 1):
+        L = k - p + j
+        for i in range(p - j - mult + 1):
+            alpha = (u - U[L + i]) / (U[i + k + 1] - U[L + i])
+            beta = 1.0 - alpha
+            R[i] = [alpha * b + beta * a for a, b in zip(R[i], R[i + 1], strict=True)]
+        Q[L] = R[0]
+        Q[k + r - j - mult] = R[p - j - mult]
+    Q[L + 1 : k - mult] = R[1 : k - mult - L]
+    return Q
+
+
+def _half_old(Q, knots):
+    w = np.array([row[-1] for row in Q], dtype=float)
+    P = np.array([[x / row[-1] for x in row[:-1]] for row in Q], dtype=float)
+    return P, w, np.array(knots, dtype=float), np.concatenate([P * w[:, None], w[:, None]], axis=1)
+
+
+def split_old(curve: NurbsCurve, u: float):
+    p = curve.degree
+    U = curve.knots.tolist()
+    k = bisect.bisect_right(U, u) - 1
+    mult = U.count(u)
+    r = max(p - mult, 0)
+    Q = _insert_knot_old(curve._homogeneous.tolist(), U, p, u, k, mult, r)
+    UQ = U[: k + 1] + [u] * r + U[k + 1 :]
+    cut = k + r - p
+    left_knots = [x / u for x in UQ[: k + r + 1] + [u]]
+    right_knots = [(x - u) / (1.0 - u) for x in [u] + UQ[k - mult + 1 :]]
+    right_knots[: p + 1] = [0.0] * (p + 1)
+    left_knots[-p - 1 :] = [1.0] * (p + 1)
+    return _half_old(Q[: cut + 1], left_knots), _half_old(Q[cut:], right_knots)
+
+
+def test_split_matches_the_python_float_insertion():
+    rng = np.random.default_rng(12)
+    for _ in range(1500):
+        curve = random_curve(rng, d=int(rng.choice([2, 3])))
+        inner = curve.knots[(curve.knots > 0.0) & (curve.knots < 1.0)]
+        u = float(rng.uniform(1e-6, 1.0 - 1e-6))
+        if inner.size and rng.random() < 0.3:
+            u = float(rng.choice(inner))  # on an existing knot (r < p)
+        for piece, old in zip(curve.split(u), split_old(curve, u), strict=True):
+            new = (piece.control_points, piece.weights, piece.knots, piece._homogeneous)
+            assert all(same(a, b) for a, b in zip(new, old, strict=True))
+            assert not any(a.flags.writeable for a in new)
+            assert piece.degree == curve.degree
+
+
+def post_init_old(P, w, degree, knots):
+    """What the constructor stored before (validation by numpy, H by concatenate)."""
+    P = np.array(P, dtype=float)
+    w = np.ones(P.shape[0]) if w is None else np.array(w, dtype=float)
+    k = clamped_uniform_knots(P.shape[0], degree) if knots is None else np.array(knots, float)
+    return P, w, k, np.concatenate([P * w[:, None], w[:, None]], axis=1)
+
+
+def check_knots_old(knots: object, n_ctrl: int, degree: int) -> str:
+    """The error message of the numpy validation ('' when valid)."""
+    k = np.array(knots, dtype=float)
+    if not np.all(np.isfinite(k)):
+        return "knots must be finite (found NaN or inf)"
+    if np.any(np.diff(k) < 0.0):
+        return "knots must be non-decreasing"
+    if k[0] != 0.0 or k[-1] != 1.0:
+        return f"knots must span [0, 1], got [{k[0]}, {k[-1]}]"
+    if np.any(k[: degree + 1] != 0.0) or np.any(k[-degree - 1 :] != 1.0):
+        return (
+            f"knots must be clamped: the first and last degree + 1 = {degree + 1} knots must "
+            "equal 0 and 1"
+        )
+    interior = k[degree + 1 : -degree - 1]
+    if interior.size:
+        _, counts = np.unique(interior, return_counts=True)
+        if np.any(counts > degree) or np.any((interior == 0.0) | (interior == 1.0)):
+            return (
+                f"knots: interior knot multiplicity must be <= degree = {degree} "
+                "(and interior knots strictly inside (0, 1))"
+            )
+    return ""
+
+
+def test_constructor_stores_the_same_arrays_and_rejects_the_same_knots():
+    rng = np.random.default_rng(13)
+    for _ in range(400):
+        curve = random_curve(rng, d=int(rng.choice([1, 2, 3])))
+        for knots in (curve.knots, None):
+            c = NurbsCurve(curve.control_points, curve.weights, curve.degree, knots)
+            new = (c.control_points, c.weights, c.knots, c._homogeneous)
+            old = post_init_old(curve.control_points, curve.weights, curve.degree, knots)
+            assert all(same(a, b) for a, b in zip(new, old, strict=True))
+    bad = 0
+    for _ in range(3000):
+        n, p = int(rng.integers(2, 9)), int(rng.integers(1, 4))
+        if p >= n:
+            continue
+        k = random_knots(rng, n, p)
+        change = int(rng.integers(6))
+        j = int(rng.integers(k.size))
+        if change == 1:
+            k[j] = rng.choice([np.nan, np.inf, -np.inf])
+        elif change == 2:
+            k[j] = rng.uniform(-0.5, 1.5)
+        elif change == 3:
+            k[p + 1 : -p - 1] = 0.5 if k.size > 2 * p + 2 else k[p + 1 : -p - 1]
+        elif change == 4:
+            k[j] = rng.choice([0.0, 1.0, -0.0])
+        elif change == 5:
+            k = np.sort(k)
+        expected = check_knots_old(k, n, p)
+        bad += bool(expected)
+        if expected:
+            with pytest.raises(ValueError) as exc:
+                check_knots(k, n, p)
+            assert str(exc.value) == expected
+        else:
+            assert same(check_knots(k, n, p), k)
+    assert bad > 500
+    for w in ([1.0, np.nan, 1.0, 1.0], [1.0, 0.0, 1.0, 1.0], [1.0, -2.0, np.inf, 1.0]):
+        with pytest.raises(ValueError) as exc:
+            NurbsCurve(np.zeros((4, 2)), w, 3)
+        wa = np.array(w)
+        msg = (
+            "finite" if not np.all(np.isfinite(wa)) else f"weights must be > 0, got min {wa.min()}"
+        )
+        assert msg in str(exc.value)
+    with pytest.raises(ValueError, match="control_points must be finite"):
+        NurbsCurve(np.array([[0.0, 0.0], [1.0, np.nan], [2.0, 0.0], [3.0, 0.0]]), None, 3)
+
+
+# ---------------------------------------------------------------------------- traffic
+
+
+def traffic_ok_old(table: CurveTable, intr: Intruders, lim: PlanningLimits):
+    if len(intr) == 0:
+        return True, 0.0
+    arc = table.arc_m
+    if lim.use_vo and lim.vo_whole_path and lim.vo_remaining_horizon:
+        marks = np.arange(0.0, arc[-1] + lim.vo_spacing_m, lim.vo_spacing_m)
+        idx = np.unique(np.minimum(np.searchsorted(arc, marks), arc.size - 1))
+    elif lim.use_vo:
+        marks = np.arange(0.0, 1.2 * lim.airspeed_m_s * lim.horizon_s, lim.vo_spacing_m)
+        idx = np.unique(np.minimum(np.searchsorted(arc, marks), arc.size - 1))
+    else:
+        idx = np.arange(arc.size)
+    v = traffic_violation(
+        table.points_m[None, idx], table.tangents[None, idx], arc[None, idx], intr, lim
+    )
+    viol = float(np.maximum(v, 0.0).sum())
+    return viol == 0.0, viol
+
+
+def test_traffic_ok_matches_traffic_violation():
+    rng = np.random.default_rng(14)
+    limits = [
+        LIM,
+        replace(LIM, use_vo=False),
+        replace(LIM, vo_whole_path=True),
+        replace(LIM, vo_remaining_horizon=False),
+        replace(LIM, vo_spacing_m=7.0, horizon_s=35.0),
+    ]
+    violated = 0
+    for _ in range(500):
+        tab = random_table(rng)
+        intr = random_intruders(rng, tab.points_m[int(rng.integers(tab.s.size))])
+        for lim in limits:
+            new, old = traffic_ok(tab, intr, lim), traffic_ok_old(tab, intr, lim)
+            assert new[0] == old[0] and same(new[1], old[1]), (new, old)
+            violated += not new[0]
+    assert violated > 200
+    assert traffic_ok(tab, Intruders.empty(), LIM) == (True, 0.0)
+
+
+def intruders_at_cut_old(tracks, pos, now, t_cut, lim, flags):
+    rows = []
+    for tr in tracks:
+        p0, v = tr.position_ned_m[:2], tr.velocity_ned_m_s[:2]
+        if not (np.all(np.isfinite(p0)) and np.all(np.isfinite(v)) and np.isfinite(tr.t_s)):
+            flags.add("bad_track")
+            continue
+        dist = float(np.hypot(*(p0 - pos)))
+        if dist > lim.view_range_m:
+            continue
+        rows.append((tr.predict(t_cut if lim.use_vo else now).position_ned_m[:2], v, dist))
+    if not rows:
+        return Intruders.empty()
+    P = np.array([r[0] for r in rows])
+    V = np.array([r[1] for r in rows], dtype=float)
+    dist = np.array([r[2] for r in rows])
+    R = np.full(len(rows), lim.vo_radius_m)
+    inside = dist < lim.vo_radius_m
+    if inside.any():
+        flags.add("intruder_inside_safe_radius")
+        R = np.where(inside, 0.9 * dist, R)
+    return Intruders(P, V, R)
+
+
+def test_intruders_at_cut_matches_the_numpy_form():
+    rng = np.random.default_rng(15)
+    for _ in range(1500):
+        pos = rng.normal(size=2) * 1e3
+        tracks = []
+        for i in range(int(rng.integers(0, 5))):
+            p = pos + rng.normal(size=2) * rng.choice([30.0, 300.0, 1500.0])
+            v = rng.normal(size=2) * 30.0
+            if rng.random() < 0.1:
+                p[int(rng.integers(2))] = rng.choice([np.nan, np.inf])
+            if rng.random() < 0.05:
+                v[0] = np.nan
+            tracks.append(Track.level(i, float(rng.uniform(0, 5)), *p, *v))
+        lim = LIM if rng.random() < 0.7 else replace(LIM, use_vo=False)
+        now = float(rng.uniform(5, 10))
+        f_new: set[str] = set()
+        f_old: set[str] = set()
+        new = intruders_at_cut(tracks, pos, now, now + 0.1, lim, f_new)
+        old = intruders_at_cut_old(tracks, pos, now, now + 0.1, lim, f_old)
+        assert f_new == f_old
+        for a, b in (
+            (new.pos_m, old.pos_m),
+            (new.vel_m_s, old.vel_m_s),
+            (new.radius_m, old.radius_m),
+        ):
+            assert same(a, b)
+
+
+# ---------------------------------------------------------------------------- problem
+
+
+def geometry_old(base: NurbsCurve, limits: PlanningLimits, goal_pose):
+    """What CurveProblem.__init__ derived from the base curve before (numpy)."""
+    P0 = np.ascontiguousarray(np.asarray(base.control_points, dtype=float)[:, :2])
+    w0 = np.asarray(base.weights, dtype=float)
+    s = sample_parameters(base.knots, limits.samples_per_span)
+    basis = SampledBasis(base.degree, base.knots, s, check=False)
+    m = s.size
+    stride = max(1, int(limits.geometry_stride))
+    geo_idx = np.unique(np.concatenate([np.arange(0, m, stride), [m - 1]]))
+    first, band = basis.band
+    cols = first[:, None] + np.arange(band.shape[2])[None, :]
+    hw = band[0] * w0[cols]
+    pts0 = np.einsum("mb,mbd->md", hw, P0[cols]) / (hw.sum(axis=1)[:, None])
+    base_points = pts0[geo_idx]
+    seg0 = np.linalg.norm(np.diff(base_points, axis=0), axis=1)
+    arc0 = np.concatenate([[0.0], np.cumsum(seg0)])
+    s_tau = limits.airspeed_m_s * limits.horizon_s
+    m_tau = int(min(arc0.size, np.searchsorted(arc0, 1.2 * s_tau) + 2))
+    if limits.vo_whole_path and limits.vo_remaining_horizon:
+        m_tau = arc0.size
+    step = max(1, int(round(limits.vo_spacing_m / max(arc0[-1] / (arc0.size - 1), 1e-9))))
+    cap = np.inf
+    if goal_pose is not None:
+        way = float(np.linalg.norm(np.asarray(goal_pose[0], dtype=float)[:2] - pts0[0]))
+        cap = limits.length_cap_factor * (way + 2.0 * np.pi * limits.min_turn_radius_m)
+    return dict(
+        s=s, first=first, band=band, geo_idx=geo_idx, s_geo=s[geo_idx],
+        base_points_m=base_points, base_arc_m=arc0, base_length_m=float(arc0[-1]),
+        vo_idx=np.arange(0, m_tau, step), length_cap_m=cap,
+    )  # fmt: skip
+
+
+def bounds_old(problem: CurveProblem, limits: PlanningLimits, lam_bounds_m, start, goal):
+    k = problem.k
+    P = problem.P0
+    n = problem.n
+    chord = float(np.linalg.norm(P[-1] - P[0]))
+    if lam_bounds_m is None:
+        lam_bounds_m = (20.0, max(60.0, 0.45 * max(chord, 1.0)))
+    lo_b = [[-limits.dp_bound_m, limits.dp_bound_m]] * (2 * k)
+    lo_b += [[-limits.dw_bound, limits.dw_bound]] * k
+    x0 = [0.0] * (3 * k)
+    if start is not None and n >= 6:
+        lam1 = float(np.dot(P[2] - np.asarray(start[0], float)[:2], problem.d_start))
+        lo_b.append([min(lam_bounds_m[0], lam1), max(lam_bounds_m[1], lam1)])
+        x0.append(lam1)
+    if goal is not None and n >= 6:
+        lam2 = float(np.dot(np.asarray(goal[0], float)[:2] - P[n - 3], problem.d_goal))
+        lo_b.append([min(lam_bounds_m[0], lam2), max(lam_bounds_m[1], lam2)])
+        x0.append(lam2)
+    return np.asarray(lo_b, dtype=float).reshape(-1, 2), np.asarray(x0, dtype=float)
+
+
+def assemble_old(problem: CurveProblem, f, g_kappa, g_zone, g_traffic, length):
+    lim = problem.limits
+    if not np.isfinite(problem.length_cap_m):
+        g_len = np.full(length.shape, -1.0)
+    else:
+        g = lim.length_cap_weight * (length - problem.length_cap_m)
+        g_len = np.where(np.isnan(g), np.inf, g)
+    if lim.zone_weight != 1.0:
+        g_zone = np.where(g_zone > 0.0, lim.zone_weight * g_zone, g_zone)
+    g = np.stack([g_kappa, g_zone, g_traffic, g_len], axis=1)
+    return np.where(np.isfinite(f), f, np.inf), g
+
+
+def random_problem(rng, limits=LIM):
+    curve = random_curve(rng, n=int(rng.integers(4, 24)), p=int(rng.choice([2, 3, 3, 3])))
+    goal = (curve.control_points[-1] + rng.normal(size=2), float(rng.uniform(-3, 3)))
+    start = (curve.control_points[0], float(rng.uniform(-3, 3))) if rng.random() < 0.3 else None
+    lam = None if rng.random() < 0.7 else (10.0, 300.0)
+    kw = dict(goal_pose=goal if rng.random() < 0.9 else None, start_pose=start)
+    kw["intruders"] = random_intruders(rng, curve.control_points[0, :2])
+    kw["max_free"] = None if rng.random() < 0.3 else int(rng.integers(0, 8))
+    return CurveProblem(curve, limits, lam_bounds_m=lam, **kw), kw, lam
+
+
+def test_problem_construction_matches_the_numpy_forms():
+    rng = np.random.default_rng(16)
+    limits = [
+        LIM,
+        replace(LIM, geometry_stride=1, samples_per_span=7),
+        replace(LIM, vo_whole_path=True),
+    ]
+    for i in range(500):
+        lim = limits[i % len(limits)]
+        prob, kw, lam = random_problem(rng, lim)
+        old = geometry_old(prob.base, lim, kw["goal_pose"])
+        for name, value in old.items():
+            new = (
+                prob.basis.band[0 if name == "first" else 1]
+                if name in ("first", "band")
+                else getattr(prob, name)
+            )
+            assert same(new, value), name
+        assert prob.basis.s is prob.s and not prob.basis.band[1].flags.writeable
+        b_old, x_old = bounds_old(prob, lim, lam, kw["start_pose"], kw["goal_pose"])
+        assert same(prob.bounds, b_old) and same(prob.x0, x_old) and prob.dim == x_old.size
+
+
+def test_evaluate_assembles_as_the_numpy_form():
+    rng = np.random.default_rng(17)
+    lims = [LIM, replace(LIM, zone_weight=1.0), replace(LIM, length_cap_weight=3.0)]
+    for i in range(300):
+        prob, _, _ = random_problem(rng, lims[i % 3])
+        X = prob.x0 + rng.normal(size=(int(rng.integers(1, 30)), prob.dim)) * 30.0
+        X = np.clip(X, prob.bounds[:, 0], prob.bounds[:, 1])
+        f, g = prob.evaluate(X)
+        raw = problem_mod.evaluate_population(np.ascontiguousarray(X), *prob._kernel_args())
+        gz = np.full(X.shape[0], -1.0)
+        f_old, g_old = assemble_old(prob, raw[0], raw[1], gz, raw[2], raw[3])
+        assert same(f, f_old) and same(g, g_old)
+    # the branches: NaN and inf costs and lengths, positive zone terms, no length cap
+    N = 64
+    vals = rng.choice([np.nan, np.inf, -np.inf, 0.0, -0.0, 1.5, -2.0, 1e300], size=(5, N))
+    for cap in (np.inf, 1234.5, np.nan):
+        prob.length_cap_m = cap
+        for zw in (1.0, 1000.0):
+            prob.limits = replace(LIM, zone_weight=zw)
+            new = problem_mod._assemble_kernel(*vals, float(cap), prob.limits.length_cap_weight, zw)
+            assert all(same(a, b) for a, b in zip(new, assemble_old(prob, *vals), strict=True))
+
+
+# ---------------------------------------------------------------------------- candidates
+
+
+def control_arcs_old(problem: CurveProblem):
+    U = np.asarray(problem.base.knots, dtype=float)
+    p = problem.base.degree
+    xi = np.array([U[i + 1 : i + p + 1].mean() for i in range(problem.n)])
+    return np.interp(xi, problem.s_geo, problem.base_arc_m), xi
+
+
+def warm_start_old(problem, *, pop_size, detour_offsets_m: Sequence[float], init_sigma, rng):
+    k = problem.k
+    rows = [problem.x0]
+    width = problem.bounds[:, 1] - problem.bounds[:, 0]
+    sigma = init_sigma * width
+    if k:
+        idx = problem.free_idx
+        a_ctrl, xi = control_arcs_old(problem)
+        a_free = a_ctrl[idx]
+        a_end = float(a_ctrl[min(idx[-1] + 1, problem.n - 1)])
+        tang = np.asarray(problem.base.derivative(xi[idx]), dtype=float)[:, :2]
+        normal = np.stack([-tang[:, 1], tang[:, 0]], axis=1)
+        normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-9)
+        budget = 0.5 * problem.limits.kappa_plan_per_m
+        seen: set[float] = set()
+        for off in detour_offsets_m:
+            prof = cand_mod.detour_profile(a_free, a_end, float(off), budget)
+            key = round(float(prof.max(initial=0.0)), 1)
+            if key <= 0.0 or key in seen:
+                continue
+            seen.add(key)
+            for sign in (1.0, -1.0):
+                x = problem.x0.copy()
+                x[: 2 * k] = (sign * prof[:, None] * normal).reshape(-1)
+                rows.append(x)
+        gaps = np.linalg.norm(np.diff(problem.P0, axis=0), axis=1)
+        local = np.minimum(gaps[idx - 1], gaps[np.minimum(idx, gaps.size - 1)])
+        sigma = sigma.copy()
+        sigma[: 2 * k] = np.minimum(sigma[: 2 * k], 0.1 * np.repeat(local, 2))
+    while len(rows) < pop_size:
+        rows.append(problem.x0 + sigma * rng.standard_normal(problem.dim))
+    X = np.array(rows[: max(pop_size, 1)])
+    return np.clip(X, problem.bounds[:, 0], problem.bounds[:, 1])
+
+
+def test_warm_start_population_matches_the_row_by_row_form():
+    rng = np.random.default_rng(18)
+    for _ in range(300):
+        prob, _, _ = random_problem(rng)
+        kw = dict(
+            pop_size=int(rng.choice([0, 1, 3, 9, 20, 40])),
+            detour_offsets_m=(60.0, 120.0, 200.0, 320.0)[: int(rng.integers(0, 5))],
+            init_sigma=float(rng.choice([0.0, 0.02, 0.3])),
+        )
+        seed = int(rng.integers(2**31))
+        r_new, r_old = np.random.default_rng(seed), np.random.default_rng(seed)
+        new = cand_mod.warm_start_population(prob, rng=r_new, **kw)
+        old = warm_start_old(prob, rng=r_old, **kw)
+        assert same(new, old)
+        assert r_new.bit_generator.state == r_old.bit_generator.state  # the same draws
+        assert all(
+            same(a, b)
+            for a, b in zip(cand_mod._control_arcs(prob), control_arcs_old(prob), strict=True)
+        )
+
+
+def test_fast_paths_are_in_use():
+    """The oracles above compare different code: the modules' paths are the compiled ones."""
+    assert hasattr(nurbs_mod, "_split_kernel") and hasattr(basis_mod, "_knots_code")
+    assert hasattr(problem_mod, "_base_geometry") and hasattr(problem_mod, "_assemble_kernel")
