@@ -36,6 +36,12 @@ subset of its trials if the remainder is smaller than the population); ``deadlin
 with ``clock`` once after the initial population and once after each generation
 (``stop_reason = "deadline"``); ``callback(LshadeState) -> bool`` after each generation stops the
 run when it returns true (``"callback"``); otherwise ``"max_evals"``.
+
+Implementation: a generation's own work (parameters, trials, selection, memory update, population
+reduction, archive trim) runs in a few numba kernels that repeat the floating-point operations of
+the numpy array form in its order, so a seeded run gives the bits the array form gives; every
+random draw is a call on the numpy Generator with the array form's shapes, in its order. The dot
+products of the Lehmer means stay numpy's (BLAS).
 """
 
 from __future__ import annotations
@@ -124,16 +130,211 @@ def _pick(u: np.ndarray, k: int) -> np.ndarray:
     return np.minimum((u * k).astype(np.intp), k - 1)
 
 
+# -- compiled generation ------------------------------------------------------------------
+# A generation of 20 members cost some sixty numpy calls on arrays of a few dozen numbers, each
+# a few microseconds of overhead; its own work now runs in the kernels below, about one call per
+# phase. Each repeats the floating-point operations of the array form it replaces in the same
+# order (so the same bits): the public functions above (``violation_of``, ``feasibility_order``,
+# ``pbest_pool``, ``trial_wins``, ``midpoint_repair``) and the numpy generation kept as the
+# oracle in ``tests/companion/planning/test_lshade_generation.py``, which holds the kernels and
+# whole generations to it. The kernels draw no random numbers: every draw is a call on the
+# solver's numpy Generator with the array form's shapes, in its order. Compiled without
+# fast-math, cached beside this file.
+
+
 @njit(cache=True)
-def _trials(X, union, F, cr, u, pool, lo, hi):
-    """:meth:`LshadeCopSolver._mutants` after its draws, member by member (compiled): for
-    member i, p-best ``pool[pick(u[i, D])]``, r1 != i from the population, r2 != i, r1 from
-    population and archive, the mutant ``x + F (x_pb - x) + F (x_r1 - x~_r2)`` where
-    ``u[i, j] < CR`` or j is the forced index, then :func:`midpoint_repair`. The same
-    floating-point operations in the same order as the array form, so the same bits."""
+def _block_sum(a, start, n):
+    """numpy's pairwise summation of ``a[start:start + n]`` for n <= 128: in order below 8
+    terms, else 8 interleaved accumulators combined as numpy does, then the rest in order."""
+    if n < 8:
+        res = 0.0
+        for i in range(start, start + n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3 = a[start], a[start + 1], a[start + 2], a[start + 3]
+    r4, r5, r6, r7 = a[start + 4], a[start + 5], a[start + 6], a[start + 7]
+    i = 8
+    while i < n - n % 8:
+        b = start + i
+        r0 += a[b]
+        r1 += a[b + 1]
+        r2 += a[b + 2]
+        r3 += a[b + 3]
+        r4 += a[b + 4]
+        r5 += a[b + 5]
+        r6 += a[b + 6]
+        r7 += a[b + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[start + i]
+        i += 1
+    return res
+
+
+@njit(cache=True)
+def _sum(a):
+    """``a.sum()`` of a 1-D float array as numpy computes it: 0.0 plus the pairwise sum, which
+    above 128 terms is (sum of the first n2) + (sum of the rest), ``n2 = n // 2`` rounded down
+    to a multiple of 8, recursively (walked here with an explicit stack: numba's cache does
+    not hold recursive functions)."""
+    n = a.shape[0]
+    if n <= 128:
+        return 0.0 + _block_sum(a, 0, n)
+    depth = 64
+    start = np.empty(depth, dtype=np.int64)
+    size = np.empty(depth, dtype=np.int64)
+    phase = np.zeros(depth, dtype=np.int64)  # 0: fresh, 1: left half pending, 2: right half
+    left = np.empty(depth)
+    right = np.empty(depth)
+    start[0], size[0], top, total = 0, n, 0, 0.0
+    while top >= 0:
+        m = size[top]
+        if m <= 128 or phase[top] == 2:
+            r = _block_sum(a, start[top], m) if m <= 128 else left[top] + right[top]
+            top -= 1
+            if top < 0:
+                total = r
+            elif phase[top] == 1:
+                left[top] = r
+            else:
+                right[top] = r
+            continue
+        n2 = m // 2
+        n2 -= n2 % 8
+        if phase[top] == 0:  # descend into the left half
+            phase[top] = 1
+            start[top + 1], size[top + 1], phase[top + 1] = start[top], n2, 0
+        else:  # left half done: the right half
+            phase[top] = 2
+            start[top + 1], size[top + 1], phase[top + 1] = start[top] + n2, m - n2, 0
+        top += 1
+    return 0.0 + total
+
+
+@njit(cache=True)
+def _sorts_before(a, b):
+    """numpy's sort order on floats: ``a < b``, with NaN after every number."""
+    return a < b or (b != b and a == a)
+
+
+@njit(cache=True)
+def _ahead(i, j, f, v):
+    """Member i strictly ahead of member j by (violation, f) in numpy's float order."""
+    if _sorts_before(v[i], v[j]):
+        return True
+    if _sorts_before(v[j], v[i]):
+        return False
+    return _sorts_before(f[i], f[j])
+
+
+@njit(cache=True)
+def _order(f, v):
+    """:func:`feasibility_order` (``np.lexsort((f, v))``): a stable bottom-up merge sort of the
+    member indices by (violation, f), ties kept in index order, as lexsort's stable sorts."""
+    n = f.shape[0]
+    idx = np.arange(n)
+    tmp = np.empty(n, dtype=np.int64)
+    width = 1
+    while width < n:
+        for lo in range(0, n, 2 * width):
+            mid = min(lo + width, n)
+            hi = min(lo + 2 * width, n)
+            i, j, k = lo, mid, lo
+            while i < mid and j < hi:
+                if _ahead(idx[j], idx[i], f, v):  # the right run goes first only if strictly ahead
+                    tmp[k] = idx[j]
+                    j += 1
+                else:
+                    tmp[k] = idx[i]
+                    i += 1
+                k += 1
+            while i < mid:
+                tmp[k] = idx[i]
+                i += 1
+                k += 1
+            while j < hi:
+                tmp[k] = idx[j]
+                j += 1
+                k += 1
+        idx, tmp = tmp, idx
+        width *= 2
+    return idx
+
+
+@njit(cache=True)
+def _pool(f, v, k):
+    """:func:`pbest_pool` with ``k = max(2, round(p_best N))`` given: the first ``k`` of
+    :func:`_order`, at most as many as there are feasible members when there are any."""
+    order = _order(f, v)
+    n_feasible = 0
+    for i in range(v.shape[0]):
+        if v[i] == 0.0:
+            n_feasible += 1
+    if n_feasible > 0:
+        k = min(k, n_feasible)
+    return order[:k]
+
+
+@njit(cache=True)
+def _parameters(u, z, c, memory_f, memory_cr, sigma_f, sigma_cr):
+    """:meth:`LshadeCopSolver._sample_parameters` after its first three draws (``u`` for the
+    memory slots, ``z`` normal for CR, ``c`` Cauchy for F), member by member: the slot
+    ``min(int(u H), H - 1)``; ``CR = min(max(M_CR + sigma_cr z, 0), 1)`` (0 for a terminal
+    slot); ``F = M_F + sigma_f c`` capped at 1 (``np.minimum``'s result, NaN kept). Returns the
+    rows F, CR, M_F (3, n) and how many F are <= 0 (to be redrawn, :func:`_redraw`; capping
+    first changes nothing there: min(F, 1) <= 0 iff F <= 0)."""
+    n = u.shape[0]
+    h = memory_f.shape[0]
+    P = np.empty((3, n))
+    n_redo = 0
+    for i in range(n):
+        slot = min(int(u[i] * h), h - 1)
+        m_cr = memory_cr[slot]
+        if np.isnan(m_cr):
+            P[1, i] = 0.0
+        else:
+            x = m_cr + sigma_cr * z[i]
+            x = 0.0 if x <= 0.0 else x  # np.maximum(x, 0.0): 0.0 for x <= 0, NaN kept
+            P[1, i] = 1.0 if x >= 1.0 else x  # np.minimum(x, 1.0)
+        m_f = memory_f[slot]
+        x = m_f + sigma_f * c[i]
+        P[0, i] = 1.0 if x >= 1.0 else x
+        P[2, i] = m_f
+        if x <= 0.0:
+            n_redo += 1
+    return P, n_redo
+
+
+@njit(cache=True)
+def _redraw(F, m_f, c, sigma_f):
+    """One round of F's redraw, in place: the j-th member (in index order) with F <= 0 gets
+    ``m_f + sigma_f c[j]``, capped at 1. Those members are the array form's ``redo`` (first
+    ``flatnonzero(F <= 0)``, then ``redo[F[redo] <= 0]``: every other F is > 0 or NaN and is
+    never redrawn). Returns how many are still <= 0."""
+    j = 0
+    still = 0
+    for i in range(F.shape[0]):
+        if F[i] <= 0.0:
+            x = m_f[i] + sigma_f * c[j]
+            j += 1
+            F[i] = 1.0 if x >= 1.0 else x
+            if x <= 0.0:
+                still += 1
+    return still
+
+
+@njit(cache=True)
+def _trials(X, A, n_arch, F, cr, u, f, v, k, lo, hi):
+    """:meth:`LshadeCopSolver._mutants` after its draw ``u``, member by member: the p-best pool
+    (:func:`_pool`), then for member i the p-best ``pool[pick(u[i, D])]``, r1 != i from the
+    population, r2 != i, r1 from the union of the population and the archive rows
+    ``A[:n_arch]`` (rows ``N..`` of the union), the mutant ``x + F (x_pb - x) + F (x_r1 -
+    x~_r2)`` where ``u[i, j] < CR`` or j is the forced index, then :func:`midpoint_repair`."""
     n, dim = X.shape
+    pool = _pool(f, v, k)
     n_pool = pool.shape[0]
-    n_union = union.shape[0]
+    n_union = n + n_arch
     U = np.empty_like(X)
     for i in range(n):
         pb = pool[min(int(u[i, dim] * n_pool), n_pool - 1)]
@@ -150,30 +351,139 @@ def _trials(X, union, F, cr, u, pool, lo, hi):
         Fi = F[i]
         for j in range(dim):
             x = X[i, j]
-            v = x
+            v_ij = x
             if u[i, j] < cr[i] or j == j_rand:
-                v = x + Fi * (X[pb, j] - x) + Fi * (X[r1, j] - union[r2, j])
-            if v < lo[j]:
-                v = 0.5 * (lo[j] + x)
-            if v > hi[j]:
-                v = 0.5 * (hi[j] + x)
-            U[i, j] = v
+                x2 = X[r2, j] if r2 < n else A[r2 - n, j]
+                v_ij = x + Fi * (X[pb, j] - x) + Fi * (X[r1, j] - x2)
+            if v_ij < lo[j]:
+                v_ij = 0.5 * (lo[j] + x)
+            if v_ij > hi[j]:
+                v_ij = 0.5 * (hi[j] + x)
+            U[i, j] = v_ij
     return U
 
 
-def _lehmer_mean(values: np.ndarray, weights: np.ndarray) -> float:
-    wv = weights * values
-    return float(wv @ values / wv.sum())
+@njit(cache=True)
+def _violation(f, g):
+    """``violation_of`` of ``g (n, m)`` with m < 8 (numpy then sums a row in order from 0.0),
+    and the rows with a NaN in g or a non-finite f marked: violation and f set to +inf (f in
+    place), as :meth:`LshadeCopSolver._evaluate`'s array form."""
+    n, m = g.shape
+    v = np.empty(n)
+    for i in range(n):
+        bad = not np.isfinite(f[i])
+        total = 0.0
+        for j in range(m):
+            x = g[i, j]
+            if np.isnan(x):
+                bad = True
+            else:
+                total += x if x > 0.0 else 0.0  # np.maximum(x, 0.0)
+        if bad:
+            v[i] = np.inf
+            f[i] = np.inf
+        else:
+            v[i] = total
+    return v
 
 
-def _success_weights(delta: np.ndarray) -> np.ndarray:
-    infinite = ~np.isfinite(delta)
-    if infinite.any():
-        return infinite.astype(float) / np.count_nonzero(infinite)
-    total = delta.sum()
-    if total <= 0.0:
-        return np.full(delta.shape, 1.0 / delta.size)
-    return delta / total
+@njit(cache=True)
+def _select(X, f, v, U, f_t, v_t, which, F, cr, A, n_arch, S):
+    """Deb's-rules selection, member by member, in place: trial k (member ``which[k]``)
+    replaces its parent when it wins (:func:`trial_wins`); when it is strictly better, its F,
+    CR and improvement (the drop in violation if it violates less, else in f) go to column
+    ``n_s`` of ``S``'s rows 0, 1, 2 and the parent to the archive row ``A[n_arch + n_s]``.
+    Returns the number ``n_s`` of strict successes."""
+    n_s = 0
+    for k in range(which.shape[0]):
+        i = which[k]
+        ft, vt, fp, vp = f_t[k], v_t[k], f[i], v[i]
+        if vt < vp or (vt == vp and ft < fp):
+            S[0, n_s] = F[i]
+            S[1, n_s] = cr[i]
+            S[2, n_s] = vp - vt if vt < vp else fp - ft
+            A[n_arch + n_s, :] = X[i, :]
+            n_s += 1
+        if vt < vp or (vt == vp and ft <= fp):
+            X[i, :] = U[i, :]
+            f[i] = ft
+            v[i] = vt
+    return n_s
+
+
+@njit(cache=True)
+def _lehmer_terms(S, n):
+    """The success-history update's weights and sums from ``n >= 1`` successes (F, CR and
+    improvement in ``S[0:3, :n]``): the weights ``w`` (equal shares of the infinite
+    improvements if any, else ``delta / sum(delta)``, or equal shares when that sum is <= 0),
+    ``w F`` and ``w CR`` into ``S[3, :n]`` and ``S[4, :n]``; returns their numpy sums and
+    ``max(CR)`` (NaN kept). A weighted Lehmer mean is then ``(w s) @ s / sum(w s)``."""
+    n_inf = 0
+    for j in range(n):
+        if not np.isfinite(S[2, j]):
+            n_inf += 1
+    total = 0.0 if n_inf > 0 else _sum(S[2, :n])
+    top = S[1, 0]
+    for j in range(n):
+        if n_inf > 0:
+            w = (0.0 if np.isfinite(S[2, j]) else 1.0) / n_inf
+        else:
+            w = 1.0 / n if total <= 0.0 else S[2, j] / total
+        S[3, j] = w * S[0, j]
+        S[4, j] = w * S[1, j]
+        if S[1, j] > top or np.isnan(S[1, j]):
+            top = S[1, j]
+    return _sum(S[3, :n]), _sum(S[4, :n]), top
+
+
+@njit(cache=True)
+def _shrink(X, f, v, target):
+    """Keep the best ``target`` members by :func:`_order`, in index order, in the first rows
+    of X, f, v (in place; the array form is ``keep = sort(order[:target])``, ``X[keep]``)."""
+    n = f.shape[0]
+    order = _order(f, v)
+    kept = np.zeros(n, dtype=np.bool_)
+    for j in range(target):
+        kept[order[j]] = True
+    w = 0
+    for i in range(n):
+        if kept[i]:
+            if w != i:
+                X[w, :] = X[i, :]
+                f[w] = f[i]
+                v[w] = v[i]
+            w += 1
+
+
+@njit(cache=True)
+def _generation_end(X, f, v, U, f_t, v_t, which, F, cr, A, n_arch, S, target):
+    """A generation after its evaluation, in one call: :func:`_select`, then with any strict
+    success :func:`_lehmer_terms`, then :func:`_shrink` when ``target`` is below the
+    population size. Returns ``n_s`` and the sums and max of :func:`_lehmer_terms` (0 when
+    ``n_s`` is 0)."""
+    n_s = _select(X, f, v, U, f_t, v_t, which, F, cr, A, n_arch, S)
+    sum_f, sum_cr, max_cr = 0.0, 0.0, 0.0
+    if n_s > 0:
+        sum_f, sum_cr, max_cr = _lehmer_terms(S, n_s)
+    if target < f.shape[0]:
+        _shrink(X, f, v, target)
+    return n_s, sum_f, sum_cr, max_cr
+
+
+@njit(cache=True)
+def _trim(A, n_arch, keys, cap):
+    """The archive's random subset, in place: rows ``argsort(keys)[:cap]`` of ``A[:n_arch]``,
+    in that order, to the first ``cap`` rows. With distinct keys the sorted order is unique;
+    when two keys tie, returns False and leaves ``A`` alone (numpy's argsort then decides)."""
+    order = _order(keys, np.zeros(n_arch))
+    for j in range(1, n_arch):
+        if keys[order[j]] == keys[order[j - 1]]:
+            return False
+    kept = np.empty((cap, A.shape[1]))
+    for j in range(cap):
+        kept[j, :] = A[order[j], :]
+    A[:cap, :] = kept
+    return True
 
 
 def _as_rng(seed: int | np.random.Generator | None) -> np.random.Generator:
@@ -257,10 +567,40 @@ class LshadeCopSolver:
         self.f, self.v = self._evaluate(X)
         self.nfev = X.shape[0]
         self.nit = 0
-        self.archive = np.empty((0, dim))
+        # The archive's rows live in a buffer with room for a generation's additions; the
+        # successes of a generation in another (:func:`_select`, :func:`_lehmer_terms`).
+        capacity = int(round(self.archive_rate * self.pop_init)) + self.pop_init
+        self._archive = np.empty((capacity, dim))
+        self._n_archive = 0
+        self._success = np.empty((5, self.pop_init))  # F, CR, improvement, w F, w CR
+        self._members = np.arange(self.pop_init)
         self.memory_f = np.full(int(memory_size), 0.5)
         self.memory_cr = np.full(int(memory_size), 0.5)  # NaN marks the terminal value
         self._k = 0
+
+    @property
+    def archive(self) -> np.ndarray:
+        """The archived parents (k, D), oldest first until the archive is first trimmed."""
+        return self._archive[: self._n_archive]
+
+    @archive.setter
+    def archive(self, rows: object) -> None:
+        rows = np.asarray(rows, dtype=float).reshape(-1, self.bounds.shape[0])
+        need = rows.shape[0] + max(self.X.shape[0], self.pop_init)
+        if self._archive.shape[0] < need:
+            self._archive = np.empty((need, self.bounds.shape[0]))
+        self._archive[: rows.shape[0]] = rows
+        self._n_archive = rows.shape[0]
+
+    def _reserve(self, n: int) -> None:
+        """Room for the successes of a generation of ``n`` members and their archived
+        parents (the buffers only grow if the state was set from outside)."""
+        if self._success.shape[1] < n:
+            self._success = np.empty((5, n))
+        if self._archive.shape[0] < self._n_archive + n:
+            grown = np.empty((self._n_archive + n, self._archive.shape[1]))
+            grown[: self._n_archive] = self.archive
+            self._archive = grown
 
     # -- set-up ---------------------------------------------------------------------------
     def _initial_population(
@@ -300,7 +640,7 @@ class LshadeCopSolver:
         except (TypeError, ValueError):
             raise ValueError("fun: must return a pair (f (n,), g (n, m))") from None
         f = np.array(f_raw, dtype=float)
-        g = np.array(g_raw, dtype=float)
+        g = np.asarray(g_raw, dtype=float)
         if f.shape != (n,):
             raise ValueError(f"fun: f must have shape ({n},), got {f.shape}")
         if g.ndim != 2 or g.shape[0] != n:
@@ -311,6 +651,8 @@ class LshadeCopSolver:
             raise ValueError(
                 f"fun: g changed from {self.n_constraints} to {g.shape[1]} constraints"
             )
+        if g.shape[1] < 8:  # compiled: the same sums (numpy adds fewer than 8 terms in order)
+            return f, _violation(f, g)
         bad = ~np.isfinite(f) | np.isnan(g).any(axis=1)
         v = violation_of(np.where(np.isnan(g), 0.0, g))
         v[bad] = np.inf
@@ -323,33 +665,32 @@ class LshadeCopSolver:
         return self.nfev >= self.max_evals
 
     def _sample_parameters(self, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """F (n,) and CR (n,) drawn around randomly chosen memory slots."""
+        """F (n,) and CR (n,) drawn around randomly chosen memory slots (:func:`_parameters`;
+        F redrawn from its slot's Cauchy while <= 0, :func:`_redraw`)."""
         rng = self.rng
-        slot = _pick(rng.random(n), self.memory_f.size)
-        m_cr = self.memory_cr[slot]
-        terminal = np.isnan(m_cr)
-        cr = np.where(terminal, 0.0, m_cr) + _SIGMA_CR * rng.standard_normal(n)
-        cr = np.minimum(np.maximum(cr, 0.0), 1.0)
-        cr[terminal] = 0.0
-        m_f = self.memory_f[slot]
-        F = m_f + _SIGMA_F * rng.standard_cauchy(n)
-        redo = np.flatnonzero(F <= 0.0)
-        while redo.size:
-            F[redo] = m_f[redo] + _SIGMA_F * rng.standard_cauchy(redo.size)
-            redo = redo[F[redo] <= 0.0]
-        return np.minimum(F, 1.0), cr
+        u = rng.random(n)
+        z = rng.standard_normal(n)
+        c = rng.standard_cauchy(n)
+        P, n_redo = _parameters(u, z, c, self.memory_f, self.memory_cr, _SIGMA_F, _SIGMA_CR)
+        F, cr, m_f = P
+        while n_redo:
+            n_redo = _redraw(F, m_f, rng.standard_cauchy(n_redo), _SIGMA_F)
+        return F, cr
 
     def _mutants(self, F: np.ndarray, cr: np.ndarray) -> np.ndarray:
-        """Trial vectors (n, D): current-to-pbest/1 with archive, binomial crossover, repair."""
+        """Trial vectors (n, D): current-to-pbest/1 with archive, binomial crossover, repair
+        (:func:`_trials`)."""
         X = self.X
         n, dim = X.shape
         u = self.rng.random((n, dim + 4))  # crossover draws, then p-best, r1, r2, j_rand
-        pool = pbest_pool(self.f, self.v, self.p_best).astype(np.int64)
-        union = np.concatenate([X, self.archive]) if self.archive.shape[0] else X
-        return _trials(X, union, F, cr, u, pool, self.lo, self.hi)
+        k = max(2, int(round(self.p_best * n)))
+        A, n_arch = self._archive, self._n_archive
+        return _trials(X, A, n_arch, F, cr, u, self.f, self.v, k, self.lo, self.hi)
 
     def step(self) -> None:
-        """Advance one generation (no-op once the budget is spent)."""
+        """Advance one generation (no-op once the budget is spent): parameters, trials, their
+        evaluation, then selection, memory update and population reduction
+        (:func:`_generation_end`), and the archive's trim."""
         if self.exhausted:
             return
         rng = self.rng
@@ -357,43 +698,64 @@ class LshadeCopSolver:
         F, cr = self._sample_parameters(n)
         U = self._mutants(F, cr)
         remaining = self.max_evals - self.nfev
-        which = np.arange(n) if remaining >= n else np.sort(rng.permutation(n)[:remaining])
-        f_t, v_t = self._evaluate(U[which])
+        if remaining >= n:
+            which = self._members[:n] if n <= self.pop_init else np.arange(n)
+            f_t, v_t = self._evaluate(U)
+        else:
+            which = np.sort(rng.permutation(n)[:remaining])
+            f_t, v_t = self._evaluate(U[which])
         self.nfev += which.size
         self.nit += 1
-        f_p, v_p = self.f[which], self.v[which]
-        win = trial_wins(f_t, v_t, f_p, v_p)
-        strict = (v_t < v_p) | ((v_t == v_p) & (f_t < f_p))
-        if strict.any():
-            with np.errstate(invalid="ignore"):  # inf - inf where both are NaN-marked
-                delta = np.where(v_t < v_p, v_p - v_t, f_p - f_t)[strict]
-            self._update_memory(F[which][strict], cr[which][strict], _success_weights(delta))
-            self.archive = np.concatenate([self.archive, self.X[which[strict]]])
-        replaced = which[win]
-        self.X[replaced] = U[replaced]
-        self.f[replaced] = f_t[win]
-        self.v[replaced] = v_t[win]
-        self._reduce_population()
+        target = self._target_size()
+        self._reserve(n)
+        n_s, sum_f, sum_cr, max_cr = _generation_end(
+            self.X, self.f, self.v, U, f_t, v_t, which, F, cr,
+            self._archive, self._n_archive, self._success, target,
+        )  # fmt: skip
+        if n_s:
+            self._remember(n_s, sum_f, sum_cr, max_cr)
+            self._n_archive += n_s
+        if target < n:
+            self.X, self.f, self.v = self.X[:target], self.f[:target], self.v[:target]
+        self._trim_archive()
 
-    def _update_memory(self, s_f: np.ndarray, s_cr: np.ndarray, w: np.ndarray) -> None:
+    def _remember(self, n_s: int, sum_f: float, sum_cr: float, max_cr: float) -> None:
+        """Memory slot ``k`` (round robin) from the ``n_s`` successes in ``self._success`` and
+        :func:`_lehmer_terms`' sums: the weighted Lehmer means of F and CR; CR's slot turns
+        terminal (NaN) and stays so once every successful CR is 0."""
+        S = self._success
         k = self._k
-        self.memory_f[k] = _lehmer_mean(s_f, w)
-        if np.isnan(self.memory_cr[k]) or s_cr.max() == 0.0:
+        # ``a.dot(b)`` of two vectors is numpy's BLAS dot, as ``a @ b`` (the same call, less
+        # dispatch); the dot stays numpy's, its summation order being the BLAS kernel's.
+        self.memory_f[k] = float(S[3, :n_s].dot(S[0, :n_s]) / sum_f)
+        if math.isnan(self.memory_cr[k]) or max_cr == 0.0:
             self.memory_cr[k] = np.nan
         else:
-            self.memory_cr[k] = _lehmer_mean(s_cr, w)
+            self.memory_cr[k] = float(S[4, :n_s].dot(S[1, :n_s]) / sum_cr)
         self._k = (k + 1) % self.memory_f.size
 
-    def _reduce_population(self) -> None:
+    def _update_memory(self, s_f: np.ndarray, s_cr: np.ndarray, delta: np.ndarray) -> None:
+        """The memory update from given successes (F, CR, improvement; at least one), as a
+        generation makes it from its selection."""
+        n = len(delta)
+        self._reserve(n)
+        self._success[:3, :n] = s_f, s_cr, delta
+        self._remember(n, *_lehmer_terms(self._success, n))
+
+    def _target_size(self) -> int:
+        """The population size for the budget spent: linear from ``N_init`` to ``pop_min``."""
         frac = self.nfev / self.max_evals
         target = int(round((self.pop_min - self.pop_init) * frac + self.pop_init))
-        target = max(self.pop_min, target)
-        if target < self.X.shape[0]:
-            keep = np.sort(feasibility_order(self.f, self.v)[:target])
-            self.X, self.f, self.v = self.X[keep], self.f[keep], self.v[keep]
+        return max(self.pop_min, target)
+
+    def _trim_archive(self) -> None:
+        """Keep a random subset of ``round(archive_rate N)`` archived rows (:func:`_trim`)."""
         cap = int(round(self.archive_rate * self.X.shape[0]))
-        if self.archive.shape[0] > cap:  # keep a random subset
-            self.archive = self.archive[np.argsort(self.rng.random(self.archive.shape[0]))[:cap]]
+        if self._n_archive > cap:
+            keys = self.rng.random(self._n_archive)
+            if not _trim(self._archive, self._n_archive, keys, cap):  # tied keys
+                self._archive[:cap] = self.archive[np.argsort(keys)[:cap]]
+            self._n_archive = cap
 
     # -- read-out -------------------------------------------------------------------------
     def _best(self) -> int:

@@ -328,11 +328,12 @@ def test_solves_larger_cec2006_problems_to_1e4(name: str, budget: int) -> None:
 
 
 def test_compiled_trials_equal_the_array_form_bit_for_bit():
-    """The member-by-member trial construction against the array form it replaced."""
-    from companion.planning.lshade import _pick, _trials, midpoint_repair
+    """The member-by-member trial construction (p-best pool included) against the array form
+    it replaced."""
+    from companion.planning.lshade import _pick, _trials, midpoint_repair, pbest_pool
 
     rng = np.random.default_rng(5)
-    for trial in range(200):
+    for trial in range(300):
         n = int(rng.integers(4, 30))
         dim = int(rng.integers(1, 25))
         n_arch = int(rng.integers(0, 40)) if trial % 4 else 0
@@ -343,7 +344,10 @@ def test_compiled_trials_equal_the_array_form_bit_for_bit():
         F = rng.random(n)
         cr = rng.random(n) * (trial % 3 != 0)
         u = rng.random((n, dim + 4))
-        pool = rng.permutation(n)[: max(2, n // 5)]
+        f = rng.integers(0, 4, n).astype(float)  # ties
+        v = rng.choice([0.0, 0.0, 0.5, 1.0, np.inf], n)  # feasible, not, NaN-marked
+        p_best = float(rng.uniform(0.05, 1.0))
+        pool = pbest_pool(f, v, p_best)
         idx = np.arange(n)
         pb = pool[_pick(u[:, dim], pool.size)]
         r1 = _pick(u[:, dim + 1], n - 1)
@@ -358,5 +362,7 @@ def test_compiled_trials_equal_the_array_form_bit_for_bit():
         cross = u[:, :dim] < cr[:, None]
         cross[idx, _pick(u[:, dim + 3], dim)] = True
         expected = midpoint_repair(np.where(cross, V, X), X, lo, hi)
-        got = _trials(X, union, F, cr, u, pool.astype(np.int64), lo, hi)
-        np.testing.assert_array_equal(got, expected)
+        A = np.vstack([archive, rng.random((int(rng.integers(0, 5)), dim))])  # spare rows
+        k = max(2, int(round(p_best * n)))
+        got = _trials(X, A, n_arch, F, cr, u, f, v, k, lo, hi)
+        assert got.tobytes() == expected.tobytes()

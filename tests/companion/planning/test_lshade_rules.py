@@ -100,17 +100,17 @@ def test_memories_start_at_half_and_follow_the_weighted_lehmer_mean() -> None:
     np.testing.assert_array_equal(solver.memory_cr, [0.5, 0.5, 0.5])
     s_f = np.array([0.2, 0.8])
     s_cr = np.array([0.5, 1.0])
-    w = np.array([0.25, 0.75])
-    solver._update_memory(s_f, s_cr, w)
+    delta = np.array([1.0, 3.0])  # improvements: weights 0.25, 0.75
+    solver._update_memory(s_f, s_cr, delta)
     assert solver.memory_f[0] == pytest.approx((0.25 * 0.04 + 0.75 * 0.64) / (0.05 + 0.6))
     assert solver.memory_cr[0] == pytest.approx((0.25 * 0.25 + 0.75 * 1.0) / (0.125 + 0.75))
     # all successful CR = 0: the slot becomes terminal and stays so
-    solver._update_memory(s_f, np.zeros(2), w)
-    solver._update_memory(s_f, s_cr, w)
-    solver._update_memory(s_f, s_cr, w)  # wraps to slot 0 again (H = 3)
+    solver._update_memory(s_f, np.zeros(2), delta)
+    solver._update_memory(s_f, s_cr, delta)
+    solver._update_memory(s_f, s_cr, delta)  # wraps to slot 0 again (H = 3)
     assert np.isnan(solver.memory_cr[1])
     solver._k = 1
-    solver._update_memory(s_f, s_cr, w)
+    solver._update_memory(s_f, s_cr, delta)
     assert np.isnan(solver.memory_cr[1])
 
 
