@@ -20,7 +20,10 @@ infeasible.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 
 from companion.planning.initial_path import DEGREE, kept_start
 from companion.planning.nurbs import NurbsCurve
@@ -32,6 +35,30 @@ BAND_STEP_DEG = 2.0
 CURVE_RADIUS_FACTOR = 1.15
 TIME_STEP_S = 0.25
 START_M = 20.0  # the kept start of the bands' curve (position, tangent, curvature) is this short
+
+
+@njit(cache=True)
+def _clearances(own, q, radius):
+    """min over times and intruders of (|own[a, t] - q[t, i]| - radius[i]) per path a:
+    ``own`` (A, T, 2) ownship paths, ``q`` (T, I, 2) intruder positions, ``radius`` (I,) ->
+    (A,). The distance is sqrt(dn^2 + de^2) as numpy's norm over the last axis computes it;
+    NaN if any term is NaN (numpy's min); +inf without intruders."""
+    n_a, n_t, n_i = own.shape[0], own.shape[1], q.shape[1]
+    out = np.empty(n_a)
+    for a in range(n_a):
+        best = math.inf
+        nan = False
+        for t in range(n_t):
+            for i in range(n_i):
+                dn = own[a, t, 0] - q[t, i, 0]
+                de = own[a, t, 1] - q[t, i, 1]
+                v = math.sqrt(dn * dn + de * de) - radius[i]
+                if v != v:
+                    nan = True
+                elif v < best:
+                    best = v
+        out[a] = math.nan if nan else best
+    return out
 
 
 def _own_paths(p0, psi0, delta, v, omega, t):
@@ -62,8 +89,7 @@ def resolution(
     t = np.arange(0.0, lookahead_s + 1e-9, TIME_STEP_S)
     own = _own_paths(np.asarray(p0, float), float(psi0), delta, v, omega, t)  # (A, T, 2)
     q = intr.pos_m[None, :, :] + t[:, None, None] * intr.vel_m_s[None, :, :]  # (T, I, 2)
-    d = np.linalg.norm(own[:, :, None, :] - q[None], axis=-1)  # (A, T, I)
-    margin = (d - intr.radius_m[None, None, :]).min(axis=(1, 2))  # (A,)
+    margin = _clearances(own, np.ascontiguousarray(q), intr.radius_m.astype(float))  # (A,)
     free = margin >= 0.0
     # nearest the current course; a right turn (delta > 0) first on ties
     order = np.lexsort((-np.sign(delta), np.abs(delta)))
@@ -72,7 +98,7 @@ def resolution(
     else:
         a = int(np.argmax(margin))
     # hold the track until every intruder's closest approach on it has passed
-    k_cpa = np.argmin(d[a], axis=0)  # (I,)
+    k_cpa = np.argmin(np.linalg.norm(own[a][:, None, :] - q, axis=-1), axis=0)  # (I,)
     t_turn = abs(delta[a]) / omega
     hold = float(max(t[k_cpa].max() if k_cpa.size else 0.0, t_turn) + 2.0)
     return float(psi0 + delta[a]), min(hold, lookahead_s), bool(free[a])
@@ -202,8 +228,7 @@ def band_curve(
             break
         t = t0 + dt * np.arange(pts.shape[0])
         q = intr.pos_m[None] + t[:, None, None] * intr.vel_m_s[None]  # (T, I, 2)
-        sep = np.linalg.norm(pts[:, None, :] - q, axis=-1) - intr.radius_m[None]
-        if sep.min() >= 0.0:
+        if _clearances(pts[None], q, intr.radius_m.astype(float))[0] >= 0.0:
             break
     if pts is None:
         return None

@@ -60,3 +60,18 @@ def test_the_bands_curve_keeps_a_short_start_and_the_cut_continuous():
     t = arc / lim.airspeed_m_s
     sep = np.linalg.norm(pts - (head_on.pos_m[0] + t[:, None] * head_on.vel_m_s[0]), axis=1)
     assert sep[t <= 30.0].min() >= 75.0
+
+
+def test_compiled_clearances_are_numpys_min_of_the_norm_bit_for_bit():
+    from companion.planning.bands import _clearances
+
+    rng = np.random.default_rng(8)
+    for case in range(200):
+        a, t, i = (int(x) for x in rng.integers(1, 12, size=3))
+        own = rng.normal(size=(a, t, 2)) * 10.0 ** rng.uniform(-3, 4)
+        q = rng.normal(size=(t, i, 2)) * 10.0 ** rng.uniform(-3, 4)
+        radius = rng.uniform(0.0, 100.0, size=i)
+        if case % 10 == 0:
+            q[rng.integers(0, t), rng.integers(0, i), 0] = np.nan
+        want = (np.linalg.norm(own[:, :, None, :] - q[None], axis=-1) - radius).min(axis=(1, 2))
+        np.testing.assert_array_equal(_clearances(own, q, radius), want)
