@@ -144,11 +144,33 @@ def check_parameters(s: object, name: str = "s") -> np.ndarray:
         arr = np.asarray(s, dtype=float)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name} must be a float or an array of floats: {exc}") from None
+    if arr.ndim == 1:  # one compiled pass (the same tests, np.clip's result)
+        code, out = _clip_parameters(arr, -PARAM_SLACK, 1.0 + PARAM_SLACK)
+        if code == 0:
+            return out
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite (found NaN or inf)")
     if arr.size and (arr.min() < -PARAM_SLACK or arr.max() > 1.0 + PARAM_SLACK):
         raise ValueError(f"{name} must lie in [0, 1], got values in [{arr.min()}, {arr.max()}]")
     return np.clip(arr, 0.0, 1.0)
+
+
+@njit(cache=True)
+def _clip_parameters(s, lo, hi):
+    """(0, ``np.clip(s, 0.0, 1.0)``) of a 1-D float array within [lo, hi] and finite, else
+    (1, s) (the caller raises). numpy clips with scalar bounds as (x < 0 ? 0 : x), then
+    (> 1 ? 1 :), so a -0.0 stays."""
+    n = s.shape[0]
+    for i in range(n):
+        x = s[i]
+        if not (math.isfinite(x) and lo <= x <= hi):
+            return 1, s.copy()
+    out = np.empty(n)
+    for i in range(n):
+        x = s[i]
+        y = 0.0 if x < 0.0 else x
+        out[i] = 1.0 if y > 1.0 else y
+    return 0, out
 
 
 def basis_matrices(degree: int, knots: np.ndarray, s: np.ndarray, max_order: int) -> np.ndarray:
@@ -173,10 +195,43 @@ def basis_band_of(
 
 def dense_from_band(first: np.ndarray, values: np.ndarray, n_ctrl: int) -> np.ndarray:
     """(orders, m, n_ctrl) with the band ``values`` (orders, m, width) at columns first[j]..."""
+    return _dense_kernel(np.asarray(first, dtype=np.int64), np.asarray(values, dtype=float), n_ctrl)
+
+
+@njit(cache=True)
+def _dense_kernel(first, values, n_ctrl):
+    """``dense_from_band``: zeros with ``values[o, j, b]`` at ``[o, j, first[j] + b]``."""
     orders, m, width = values.shape
     out = np.zeros((orders, m, n_ctrl))
-    cols = first[:, None] + np.arange(width)[None, :]
-    np.put_along_axis(out, np.broadcast_to(cols, (orders, m, width)), values, axis=2)
+    for o in range(orders):
+        for j in range(m):
+            for b in range(width):
+                out[o, j, first[j] + b] = values[o, j, b]
+    return out
+
+
+@njit(cache=True)
+def _quotient_kernel(R4, d):
+    """Rational points and derivatives (3, m, d, N) from the homogeneous sums R4 (3, m,
+    d + 1, N): ``SampledBasis.evaluate`` 's quotient rule, element by element in the same
+    order (C = A / w, D1 = A' / w - r1 C, D2 = A'' / w - 2 r1 D1 - r2 C, r = w^(k) / w)."""
+    _, m, _, N = R4.shape
+    out = np.empty((3, m, d, N))
+    for j in range(m):
+        for i in range(N):
+            inv = 1.0 / R4[0, j, d, i]
+            r1 = R4[1, j, d, i] * inv
+            r2 = R4[2, j, d, i] * inv
+            for c in range(d):
+                C = R4[0, j, c, i] * inv
+                D1 = R4[1, j, c, i] * inv
+                D1 -= r1 * C
+                D2 = R4[2, j, c, i] * inv
+                D2 -= (r1 * 2.0) * D1
+                D2 -= r2 * C
+                out[0, j, c, i] = C
+                out[1, j, c, i] = D1
+                out[2, j, c, i] = D2
     return out
 
 
@@ -187,6 +242,8 @@ def rational_derivatives(homogeneous: np.ndarray) -> list[np.ndarray]:
     Returns [C, C', ..., C^(K)], each (..., d), by the generalised quotient rule
     C^(k) = (A^(k) - sum_{i=1..k} binom(k, i) w^(i) C^(k-i)) / w.
     """
+    if homogeneous.ndim == 3 and homogeneous.dtype == np.float64:  # one compiled pass
+        return list(_rational_kernel(homogeneous))
     a = homogeneous[..., :-1]
     w = homogeneous[..., -1:]
     inv_w = 1.0 / w[0]
@@ -199,6 +256,26 @@ def rational_derivatives(homogeneous: np.ndarray) -> list[np.ndarray]:
             v -= binom * w[i] * ders[k - i]
         ders.append(v * inv_w)
     return ders
+
+
+@njit(cache=True)
+def _rational_kernel(H):
+    """:func:`rational_derivatives` of (K + 1, m, d + 1) homogeneous derivatives: the same
+    quotient rule, term by term in the same order, (K + 1, m, d)."""
+    K1, m, d1 = H.shape
+    d = d1 - 1
+    out = np.empty((K1, m, d))
+    for j in range(m):
+        inv = 1.0 / H[0, j, d]
+        for k in range(K1):
+            for c in range(d):
+                v = H[k, j, c]
+                binom = 1.0
+                for i in range(1, k + 1):
+                    binom = binom * (k - i + 1) / i
+                    v -= binom * H[i, j, d] * out[k - i, j, c]
+                out[k, j, c] = v * inv
+    return out
 
 
 def curvature_from_derivatives(d1: np.ndarray, d2: np.ndarray) -> np.ndarray:
@@ -358,7 +435,7 @@ class SampledBasis:
             self._check(P, w)
         N, n, d = P.shape
         m = self.n_samples
-        H, R, tmp = self._scratch(N, d)
+        H, R, _ = self._scratch(N, d)
         # Homogeneous control points laid out (n, d + 1, N) so that one GEMM serves all curves
         # and the quotient rule below runs over contiguous rows of N curves. Large temporaries
         # live in per-thread scratch buffers: fresh ones per call would cost more than the maths.
@@ -366,19 +443,9 @@ class SampledBasis:
         np.multiply(P.transpose(1, 2, 0), wt[:, None, :], out=H[:, :d, :])
         H[:, d, :] = wt
         np.matmul(self._stacked, H.reshape(n, (d + 1) * N), out=R)
-        R4 = R.reshape(3, m, d + 1, N)
-        inv = 1.0 / R4[0, :, d:]
-        r1 = R4[1, :, d:] * inv  # w' / w
-        r2 = R4[2, :, d:] * inv  # w'' / w
-        out = np.empty((3, m, d, N))
-        C, D1, D2 = out[0], out[1], out[2]
-        np.multiply(R4[0, :, :d], inv, out=C)
-        np.multiply(R4[1, :, :d], inv, out=D1)
-        D1 -= np.multiply(r1, C, out=tmp)
-        np.multiply(R4[2, :, :d], inv, out=D2)
-        r1 *= 2.0
-        D2 -= np.multiply(r1, D1, out=tmp)
-        D2 -= np.multiply(r2, C, out=tmp)
+        # the quotient rule, one compiled pass: C = A / w, D1 = A' / w - (w' / w) C,
+        # D2 = A'' / w - 2 (w' / w) D1 - (w'' / w) C
+        out = _quotient_kernel(R.reshape(3, m, d + 1, N), d)
         res = out.transpose(0, 3, 1, 2)  # (3, N, m, d) views
         return res[0], res[1], res[2]
 

@@ -21,9 +21,11 @@ curve (Delta-chi = 0). Pure: no state, the generator is the only source of rando
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
+from numba import njit
 
 from companion.planning.problem import CurveProblem
 
@@ -38,11 +40,42 @@ def detour_profile(
     arc = np.asarray(arc_m, dtype=float)
     if end_m <= 0.0 or amplitude_m <= 0.0:
         return np.zeros_like(arc)
-    ramp = min(np.pi * np.sqrt(amplitude_m / (2.0 * kappa_budget_per_m)), 0.5 * end_m)
-    amp = min(amplitude_m, 2.0 * kappa_budget_per_m * ramp * ramp / np.pi**2)
+    return _bump(arc, end_m, *_ramp_and_amplitude(end_m, amplitude_m, kappa_budget_per_m))
+
+
+def _ramp_and_amplitude(end_m: float, amplitude_m: float, kappa_budget_per_m: float):
+    """The bump's ramp length L and the amplitude that fits (module docstring), as floats."""
+    q = amplitude_m / (2.0 * kappa_budget_per_m)
+    root = math.sqrt(q) if q >= 0.0 else float(np.sqrt(q))  # (np.sqrt's NaN below 0)
+    ramp = min(math.pi * root, 0.5 * end_m)
+    amp = min(amplitude_m, 2.0 * kappa_budget_per_m * ramp * ramp / math.pi**2)
+    return ramp, amp
+
+
+def _bump(arc: np.ndarray, end_m: float, ramp: float, amp: float) -> np.ndarray:
     up = 0.5 * (1.0 - np.cos(np.pi * np.clip(arc / ramp, 0.0, 1.0)))
     down = 0.5 * (1.0 - np.cos(np.pi * np.clip((end_m - arc) / ramp, 0.0, 1.0)))
     return amp * up * down
+
+
+@njit(cache=True)
+def _unit_normals(tang):
+    """The left normals (-t_y, t_x) of tangents (k, >= 2), each over max(its norm, 1e-9)
+    (``np.linalg.norm(axis=1)``: the square root of the squares summed from +0.0)."""
+    k = tang.shape[0]
+    out = np.empty((k, 2))
+    for i in range(k):
+        nx = -tang[i, 1]
+        ny = tang[i, 0]
+        q = 0.0
+        q += nx * nx
+        q += ny * ny
+        den = math.sqrt(q)
+        if not (den >= 1e-9 or den != den):  # np.maximum(den, 1e-9)
+            den = 1e-9
+        out[i, 0] = nx / den
+        out[i, 1] = ny / den
+    return out
 
 
 def _control_arcs(problem: CurveProblem) -> tuple[np.ndarray, np.ndarray]:
@@ -80,14 +113,21 @@ def warm_start_population(
         a_ctrl, xi = _control_arcs(problem)
         a_free = a_ctrl[idx]
         a_end = float(a_ctrl[min(idx[-1] + 1, problem.n - 1)])
-        tang = np.asarray(problem.base.derivative(xi[idx]), dtype=float)[:, :2]
-        normal = np.stack([-tang[:, 1], tang[:, 0]], axis=1)
-        normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-9)
+        tang = np.asarray(problem.base.derivative(xi[idx]), dtype=float)
+        normal = _unit_normals(tang)
         budget = 0.5 * problem.limits.kappa_plan_per_m
         seen: set[float] = set()
+        shapes: set[tuple[float, float]] = set()
         for off in detour_offsets_m:
-            prof = detour_profile(a_free, a_end, float(off), budget)
-            key = round(float(prof.max(initial=0.0)), 1)
+            off = float(off)
+            if a_end <= 0.0 or off <= 0.0:  # detour_profile: all zeros, key 0
+                continue
+            shape = _ramp_and_amplitude(a_end, off, budget)
+            if shape in shapes:  # the same bump as a smaller offset's: its key is seen
+                continue
+            shapes.add(shape)
+            prof = _bump(a_free, a_end, *shape)
+            key = round(float(prof.max()), 1)  # (a top <= 0 rounds to <= 0 as with initial=0)
             if key <= 0.0 or key in seen:
                 continue
             seen.add(key)
@@ -96,7 +136,8 @@ def warm_start_population(
                 x = problem.x0.copy()
                 x[: 2 * k] = side if sign > 0.0 else -side
                 rows.append(x)
-        gaps = np.linalg.norm(np.diff(problem.P0, axis=0), axis=1)
+        d = problem.P0[1:] - problem.P0[:-1]
+        gaps = np.sqrt((d * d).sum(1))  # np.linalg.norm(np.diff(P0, axis=0), axis=1)
         local = np.minimum(gaps[idx - 1], gaps[np.minimum(idx, gaps.size - 1)])
         sigma = sigma.copy()
         sigma[: 2 * k] = np.minimum(sigma[: 2 * k], 0.1 * np.repeat(local, 2))

@@ -24,10 +24,12 @@ path found is returned with ``feasible=False`` and the flag ``"leg_infeasible"``
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numba import njit
 
 from companion.planning.basis import clamped_uniform_knots
 from companion.planning.lshade import lshade_cop
@@ -119,19 +121,40 @@ def refine(curve: NurbsCurve, n_target: int) -> NurbsCurve:
     U = np.asarray(curve.knots, dtype=float)
     w = np.asarray(curve.weights, dtype=float)
     H = np.hstack([np.asarray(curve.control_points, dtype=float) * w[:, None], w[:, None]])
+    P, w, U = _refine_kernel(H, U, p, int(n_target))
+    return NurbsCurve(P, w, p, U)
+
+
+@njit(cache=True)
+def _refine_kernel(H, U, p, n_target):
+    """:func:`refine` 's insertions on homogeneous points ``H`` (n, d + 1) and knots ``U``:
+    the longest span (the first of equal ones) halved, each new point a * H[i] + (1 - a) *
+    H[i - 1], until ``n_target`` points; returns (P = (w P) / w, w, knots)."""
     while H.shape[0] < n_target:
-        spans = np.diff(U)
-        k = int(np.argmax(spans))
+        k = 0
+        for i in range(1, U.shape[0] - 1):  # np.argmax(np.diff(U)): the first largest
+            if U[i + 1] - U[i] > U[k + 1] - U[k]:
+                k = i
         u = 0.5 * (U[k] + U[k + 1])
         Q = np.empty((H.shape[0] + 1, H.shape[1]))
         Q[: k - p + 1] = H[: k - p + 1]
         Q[k + 1 :] = H[k:]
         for i in range(k - p + 1, k + 1):
             a = (u - U[i]) / (U[i + p] - U[i])
-            Q[i] = a * H[i] + (1.0 - a) * H[i - 1]
+            for c in range(H.shape[1]):
+                Q[i, c] = a * H[i, c] + (1.0 - a) * H[i - 1, c]
         H = Q
-        U = np.concatenate([U[: k + 1], [u], U[k + 1 :]])
-    return NurbsCurve(H[:, :-1] / H[:, -1:], H[:, -1], p, U)
+        V = np.empty(U.shape[0] + 1)
+        V[: k + 1] = U[: k + 1]
+        V[k + 1] = u
+        V[k + 2 :] = U[k + 1 :]
+        U = V
+    d = H.shape[1] - 1
+    P = np.empty((H.shape[0], d))
+    for i in range(H.shape[0]):
+        for c in range(d):
+            P[i, c] = H[i, c] / H[i, d]
+    return P, H[:, d].copy(), U
 
 
 def kept_start(tail: NurbsCurve | None):
@@ -150,6 +173,19 @@ def kept_start(tail: NurbsCurve | None):
     return cp, w, u4, u5
 
 
+_FRACTIONS: dict[int, np.ndarray] = {}
+
+
+def _inner_fractions(num: int) -> np.ndarray:
+    """``np.linspace(0.0, 1.0, num)[1:-1]``, computed once per ``num``."""
+    t = _FRACTIONS.get(num)
+    if t is None:
+        t = np.linspace(0.0, 1.0, num)[1:-1].copy()
+        t.setflags(write=False)
+        _FRACTIONS[num] = t
+    return t
+
+
 def direct_from_cut(
     tail: NurbsCurve | None, goal: np.ndarray, yaw_goal: float, min_turn_radius_m: float
 ) -> NurbsCurve | None:
@@ -166,15 +202,23 @@ def direct_from_cut(
     cp, w, u4, u5 = kept
     goal = np.asarray(goal, dtype=float)
     d = np.array([np.cos(yaw_goal), np.sin(yaw_goal)])
-    dist = float(np.linalg.norm(goal - cp[2]))
-    n = int(np.clip(round(dist / 250.0) + 6, 7, 16))
+    to_goal = goal - cp[2]
+    dist = math.sqrt(to_goal.dot(to_goal))  # np.linalg.norm
+    n = min(max(round(dist / 250.0) + 6, 7), 16)
     lam = max(min(dist / 3.0, 3.0 * min_turn_radius_m), 1.0)
-    end = [goal - lam * d, goal - (2.0 / 3.0) * lam * d, goal]
-    inner = [cp[2] + t * (end[0] - cp[2]) for t in np.linspace(0.0, 1.0, n - 4)[1:-1]]
-    P = np.vstack([cp[:3], inner, end])
-    weights = np.concatenate([w[:3], np.ones(n - 3)])
-    rest = np.linspace(u5, 1.0, n - 4)[1:-1]  # interior knots: u4, u5, then uniform to 1
-    knots = np.concatenate([np.zeros(4), [u4, u5], rest, np.ones(4)])
+    P = np.empty((n, 2))  # the tail's first three, the straight run, the goal's three
+    P[:3] = cp[:3]
+    P[n - 3] = goal - lam * d
+    P[n - 2] = goal - (2.0 / 3.0) * lam * d
+    P[n - 1] = goal
+    P[3 : n - 3] = cp[2] + _inner_fractions(n - 4)[:, None] * (P[n - 3] - cp[2])
+    weights = np.ones(n)
+    weights[:3] = w[:3]
+    knots = np.empty(n + 4)  # interior knots: u4, u5, then uniform to 1
+    knots[:4] = 0.0
+    knots[4:6] = (u4, u5)
+    knots[6:n] = np.linspace(u5, 1.0, n - 4)[1:-1]
+    knots[n:] = 1.0
     try:
         return NurbsCurve(P, weights, DEGREE, knots)
     except ValueError:

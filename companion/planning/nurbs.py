@@ -148,8 +148,10 @@ class NurbsCurve:
         """scipy's compiled de Boor evaluation of the homogeneous curve (w C, w) and its
         derivatives, built on first use (many cut pieces are never evaluated)."""
         spline = self.__dict__.get("_spline_cache")
-        if spline is None:
-            spline = BSpline(self.knots, self._homogeneous, self.degree, extrapolate=False)
+        if spline is None:  # the curve's arrays are valid (and contiguous) by construction
+            spline = BSpline.construct_fast(
+                self.knots, self._homogeneous, self.degree, extrapolate=False
+            )
             object.__setattr__(self, "_spline_cache", spline)
         return spline
 
@@ -168,7 +170,10 @@ class NurbsCurve:
 
     def _ders(self, s: np.ndarray, order: int) -> list[np.ndarray]:
         """[C, C', ..., C^(order)] at flat s (m,), each (m, d)."""
-        homogeneous = np.stack([self._spline(s, nu=k) for k in range(order + 1)])
+        spline = self._spline
+        homogeneous = np.empty((order + 1, s.shape[0], self._homogeneous.shape[1]))
+        for k in range(order + 1):
+            homogeneous[k] = spline(s, nu=k)
         return rational_derivatives(homogeneous)
 
     def derivatives(self, s: object, order: int = 2) -> list[np.ndarray]:

@@ -311,6 +311,46 @@ def _aggregate(v: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
+def _decode_kernel(X, P0, w0, free_idx, ew, start, goal):
+    """``CurveProblem.decode`` (module docstring): per row the base polygon, the free points
+    plus dP and their weights times ``ew`` = exp(dw) (gathered from the base, then written in
+    index order, as numpy's fancy ``+=``), then the start and goal handles (``start``,
+    ``goal``: has, point (2), direction (2)), P[1] = s + (2/3) lam d, P[2] = s + lam d,
+    P[n - 3] = g - lam d, P[n - 2] = g - (2/3) lam d."""
+    N = X.shape[0]
+    n = P0.shape[0]
+    k = free_idx.shape[0]
+    P = np.empty((N, n, 2))
+    w = np.empty((N, n))
+    third2 = 2.0 / 3.0
+    for i in range(N):
+        for c in range(n):
+            P[i, c, 0] = P0[c, 0]
+            P[i, c, 1] = P0[c, 1]
+            w[i, c] = w0[c]
+        for j in range(k):
+            c = free_idx[j]
+            P[i, c, 0] = P0[c, 0] + X[i, 2 * j]
+            P[i, c, 1] = P0[c, 1] + X[i, 2 * j + 1]
+            w[i, c] = w0[c] * ew[i, j]
+        col = 3 * k
+        if start[0] != 0.0:
+            lam = X[i, col]
+            t = third2 * lam
+            for c in range(2):
+                P[i, 1, c] = start[1 + c] + t * start[3 + c]
+                P[i, 2, c] = start[1 + c] + lam * start[3 + c]
+            col += 1
+        if goal[0] != 0.0:
+            lam = X[i, col]
+            t = third2 * lam
+            for c in range(2):
+                P[i, n - 3, c] = goal[1 + c] - lam * goal[3 + c]
+                P[i, n - 2, c] = goal[1 + c] - t * goal[3 + c]
+    return P, w
+
+
+@njit(cache=True)
 def _assemble_kernel(f, g_kappa, g_zone, g_traffic, length, cap, cap_weight, zone_weight):
     """``CurveProblem._assemble`` (with ``_length_violation``) row by row: the same formulas
     (the zone term weighted where positive, the length cap's term, +inf for NaN or a
@@ -365,18 +405,24 @@ class CurveProblem:
         self.goal_pose = goal_pose
         lo_fixed = 3
         hi_fixed = n - 3
-        if free_idx is None:
-            free_idx = np.arange(lo_fixed, hi_fixed)
-        free_idx = np.asarray(free_idx, dtype=int)
-        free_idx = free_idx[(free_idx >= lo_fixed) & (free_idx < hi_fixed)]
-        if max_free is not None:
-            free_idx = free_idx[:max_free]
+        if free_idx is None and (max_free is None or (type(max_free) is int and max_free >= 0)):
+            # the default, all inside [lo_fixed, hi_fixed): what the general form keeps
+            stop = hi_fixed if max_free is None else min(hi_fixed, lo_fixed + max_free)
+            free_idx = np.arange(lo_fixed, max(stop, lo_fixed))
+        else:
+            if free_idx is None:
+                free_idx = np.arange(lo_fixed, hi_fixed)
+            free_idx = np.asarray(free_idx, dtype=int)
+            free_idx = free_idx[(free_idx >= lo_fixed) & (free_idx < hi_fixed)]
+            if max_free is not None:
+                free_idx = free_idx[:max_free]
         self.free_idx = free_idx
         k = free_idx.size
         self.k = k
         self.has_goal = goal_pose is not None and n >= 6
         self.has_start = start_pose is not None and n >= 6
-        chord = float(np.linalg.norm(P[-1] - P[0]))
+        span = P[-1] - P[0]
+        chord = math.sqrt(span.dot(span))  # np.linalg.norm
         if lam_bounds_m is None:
             lam_bounds_m = (20.0, max(60.0, 0.45 * max(chord, 1.0)))
         dim = 3 * k + self.has_start + self.has_goal
@@ -389,7 +435,7 @@ class CurveProblem:
             s_pt, s_yaw = start_pose
             self.d_start = np.array([np.cos(s_yaw), np.sin(s_yaw)])
             self.s_pt = np.asarray(s_pt, dtype=float)[:2]
-            lam1 = float(np.dot(P[2] - self.s_pt, self.d_start))
+            lam1 = float((P[2] - self.s_pt).dot(self.d_start))
             bounds[col] = (min(lam_bounds_m[0], lam1), max(lam_bounds_m[1], lam1))
             x0[col] = lam1
             col += 1
@@ -397,7 +443,7 @@ class CurveProblem:
             g_pt, g_yaw = goal_pose
             self.d_goal = np.array([np.cos(g_yaw), np.sin(g_yaw)])
             self.g_pt = np.asarray(g_pt, dtype=float)[:2]
-            lam2 = float(np.dot(self.g_pt - P[n - 3], self.d_goal))
+            lam2 = float((self.g_pt - P[n - 3]).dot(self.d_goal))
             bounds[col] = (min(lam_bounds_m[0], lam2), max(lam_bounds_m[1], lam2))
             x0[col] = lam2
         self.bounds = bounds
@@ -420,41 +466,52 @@ class CurveProblem:
         # VO samples (indices into the geometry samples): those that can lie within s_tau
         # (base arc with a margin), about ``vo_spacing_m`` apart
         s_tau = limits.airspeed_m_s * limits.horizon_s
-        m_tau = int(min(arc0.size, np.searchsorted(arc0, 1.2 * s_tau) + 2))
+        m_tau = int(min(arc0.size, arc0.searchsorted(1.2 * s_tau) + 2))
         if limits.vo_whole_path and limits.vo_remaining_horizon:
             m_tau = arc0.size
-        step = max(1, int(round(limits.vo_spacing_m / max(arc0[-1] / (arc0.size - 1), 1e-9))))
+        spacing = float(arc0[-1]) / (arc0.size - 1)  # (at least two geometry samples)
+        step = max(1, round(limits.vo_spacing_m / max(spacing, 1e-9)))
         self.vo_idx = np.arange(0, m_tau, step)
         self.base_arc_m = arc0  # (len(geo_idx),) arc length of the base at the s_geo samples
         self.base_length_m = float(arc0[-1])
         self.length_cap_m = np.inf
         if goal_pose is not None:  # pts_geo[0] is the base's point at s = 0
-            way = float(np.linalg.norm(np.asarray(goal_pose[0], dtype=float)[:2] - pts_geo[0]))
+            to_goal = np.asarray(goal_pose[0], dtype=float)[:2] - pts_geo[0]
+            way = math.sqrt(to_goal.dot(to_goal))  # np.linalg.norm
             turn = 2.0 * np.pi * limits.min_turn_radius_m
             self.length_cap_m = limits.length_cap_factor * (way + turn)
 
     # ------------------------------------------------------------------ decoding
     def decode(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """X (N, D) -> control points (N, n, 2), weights (N, n)."""
+        """X (N, D) -> control points (N, n, 2), weights (N, n). The free points moved by dP,
+        their weights times exp(dw) (numpy's exp), the end handles set from lambda: one
+        compiled pass (:func:`_decode_kernel`, the numpy form's operations)."""
         X = np.atleast_2d(np.asarray(X, dtype=float))
-        N = X.shape[0]
+        if X.ndim != 2 or X.shape[1] < self.dim:
+            raise ValueError(f"X must have shape (N, {self.dim}), got {X.shape}")
         k = self.k
-        P = np.broadcast_to(self.P0, (N, self.n, 2)).copy()
-        w = np.broadcast_to(self.w0, (N, self.n)).copy()
-        if k:
-            P[:, self.free_idx] += X[:, : 2 * k].reshape(N, k, 2)
-            w[:, self.free_idx] *= np.exp(X[:, 2 * k : 3 * k])
-        col = 3 * k
-        if self.has_start:
-            lam = X[:, col][:, None]
-            P[:, 1] = self.s_pt + (2.0 / 3.0) * lam * self.d_start
-            P[:, 2] = self.s_pt + lam * self.d_start
-            col += 1
-        if self.has_goal:
-            lam = X[:, col][:, None]
-            P[:, self.n - 3] = self.g_pt - lam * self.d_goal
-            P[:, self.n - 2] = self.g_pt - (2.0 / 3.0) * lam * self.d_goal
-        return P, w
+        ew = np.exp(X[:, 2 * k : 3 * k])
+        start, goal = self._end_handles()
+        return _decode_kernel(X, self.P0, self._w0c(), self._free64(), ew, start, goal)
+
+    def _end_handles(self) -> tuple[np.ndarray, np.ndarray]:
+        """(has, point (2), direction (2)) of the start and goal handles, (5,) each."""
+        ends = self.__dict__.get("_ends_cache")
+        if ends is None:
+            start = np.zeros(5)
+            if self.has_start:
+                start[:] = (1.0, *self.s_pt, *self.d_start)
+            goal = np.zeros(5)
+            if self.has_goal:
+                goal[:] = (1.0, *self.g_pt, *self.d_goal)
+            ends = self.__dict__["_ends_cache"] = (start, goal)
+        return ends
+
+    def _w0c(self) -> np.ndarray:
+        return np.ascontiguousarray(self.w0)
+
+    def _free64(self) -> np.ndarray:
+        return np.ascontiguousarray(self.free_idx, dtype=np.int64)
 
     def curve(self, x: np.ndarray) -> NurbsCurve:
         P, w = self.decode(np.asarray(x, dtype=float)[None, :])
@@ -503,12 +560,7 @@ class CurveProblem:
         if args is None:
             lim = self.limits
             first, band = self.basis.band
-            start = np.zeros(5)
-            if self.has_start:
-                start[:] = (1.0, *self.s_pt, *self.d_start)
-            goal = np.zeros(5)
-            if self.has_goal:
-                goal[:] = (1.0, *self.g_pt, *self.d_goal)
+            start, goal = self._end_handles()
             traffic_idx = self.vo_idx if lim.use_vo else np.arange(self.geo_idx.size)
             params = np.array(
                 [

@@ -49,11 +49,12 @@ def _floats(a: object) -> np.ndarray:
 
 @njit(cache=True)
 def _clip01(x: float) -> float:
-    """``np.clip(x, 0.0, 1.0)`` of one float (NaN passes through)."""
+    """``np.clip(x, 0.0, 1.0)`` of one float as numpy clips with scalar bounds (x < lo ? lo,
+    then > hi ? hi: a -0.0 stays -0.0; NaN passes through)."""
     if x != x:
         return x
-    y = x if x > 0.0 else 0.0
-    return y if y < 1.0 else 1.0
+    y = 0.0 if x < 0.0 else x
+    return 1.0 if y > 1.0 else y
 
 
 @njit(cache=True)

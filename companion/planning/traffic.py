@@ -78,13 +78,22 @@ def _max_nan(x: float, lo: float) -> float:
 
 @njit(cache=True)
 def _clip(x: float, lo: float, hi: float) -> float:
-    """``np.clip(x, lo, hi)`` of floats: min(max(x, lo), hi), a NaN passing through."""
+    """``np.clip(x, lo, hi)`` of floats with array bounds: (x > lo ? x : lo), then (< hi ? :
+    hi), a NaN x passing through (-0.0 against lo = 0.0 gives 0.0)."""
     if x != x:
         return x
     y = x if x > lo else lo
-    if y != y:
-        return y
     return y if y < hi else hi
+
+
+@njit(cache=True)
+def _clip_scalar(x: float, lo: float, hi: float) -> float:
+    """``np.clip(x, lo, hi)`` of floats with scalar bounds: (x < lo ? lo : x), then (> hi ?
+    hi :), a NaN x passing through (-0.0 against lo = 0.0 stays -0.0)."""
+    if x != x:
+        return x
+    y = lo if x < lo else x
+    return hi if y > hi else y
 
 
 @njit(cache=True)
@@ -143,7 +152,7 @@ def _table_traffic(pts, tan, arc, idx, ipos, ivel, radius, params):
         dn1 = tan[j, 0]
         de1 = tan[j, 1]
         scale = airspeed / _max_nan(math.sqrt(dn1 * dn1 + de1 * de1), 1e-12)
-        h = _clip(horizon - t, h_min, h_max) if remaining else horizon
+        h = _clip_scalar(horizon - t, h_min, h_max)
         far = not (whole and remaining) and not (arc[j] <= reach)
         for q in range(n_i):
             ivn = ivel[q, 0]
@@ -153,7 +162,11 @@ def _table_traffic(pts, tan, arc, idx, ipos, ivel, radius, params):
             vx = dn1 * scale - ivn
             vy = de1 * scale - ive
             vv = _max_nan(vx * vx + vy * vy, 1e-12)
-            ts = _clip((px * vx + py * vy) / vv, 0.0, h)
+            ts = (px * vx + py * vy) / vv
+            if remaining:  # np.clip(ts, 0.0, h): h an array
+                ts = _clip(ts, 0.0, h)
+            else:  # np.clip(ts, 0.0, horizon)
+                ts = _clip_scalar(ts, 0.0, horizon)
             px -= ts * vx
             py -= ts * vy
             v = radius[q] - math.sqrt(px * px + py * py)

@@ -53,6 +53,25 @@ def test_same_sees_one_ulp_and_a_signed_zero():
     assert not same(np.array([0.0]), np.array([-0.0])) and not same(0.0, -0.0)
 
 
+def test_scalar_clips_and_maxima_follow_numpys_array_loops():
+    """numpy clips differently with scalar and with array bounds (which of two equal values,
+    -0.0 or 0.0, comes out); the kernels' scalar forms follow each where it is used."""
+    from companion.planning import progress, traffic
+
+    vals = [-0.0, 0.0, -1.0, 1e-300, 0.5, 1.0, 2.0, np.nan, np.inf, -np.inf]
+    bounds = [(-0.0, 0.0), (0.0, 1.0), (-0.0, 1.0), (0.0, -0.0), (5.0, 15.0), (-1.0, 2.0)]
+    for n in (1, 3, 20):
+        for x in vals:
+            arr = np.full(n, x)
+            assert same(progress._clip01(x), float(np.clip(arr, 0.0, 1.0)[-1]))
+            assert same(traffic._max_nan(x, 1e-12), float(np.maximum(arr, 1e-12)[-1]))
+            for lo, hi in bounds:
+                scalar = float(np.clip(arr, lo, hi)[-1])
+                array = float(np.clip(arr, lo, np.full(n, hi))[-1])
+                assert same(traffic._clip_scalar(x, lo, hi), scalar), (x, lo, hi)
+                assert same(traffic._clip(x, lo, hi), array), (x, lo, hi)
+
+
 # ---------------------------------------------------------------------------- random inputs
 
 
@@ -233,6 +252,99 @@ def test_split_matches_the_python_float_insertion():
             assert piece.degree == curve.degree
 
 
+def check_parameters_old(s, name="s"):
+    arr = np.asarray(s, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite (found NaN or inf)")
+    if arr.size and (arr.min() < -1e-12 or arr.max() > 1.0 + 1e-12):
+        raise ValueError(f"{name} must lie in [0, 1], got values in [{arr.min()}, {arr.max()}]")
+    return np.clip(arr, 0.0, 1.0)
+
+
+def rational_derivatives_old(homogeneous):
+    a = homogeneous[..., :-1]
+    w = homogeneous[..., -1:]
+    inv_w = 1.0 / w[0]
+    ders = []
+    for k in range(homogeneous.shape[0]):
+        v = a[k].copy()
+        binom = 1.0
+        for i in range(1, k + 1):
+            binom = binom * (k - i + 1) / i
+            v -= binom * w[i] * ders[k - i]
+        ders.append(v * inv_w)
+    return ders
+
+
+def test_curve_evaluation_parameters_and_quotient_rule_match_the_numpy_forms():
+    from scipy.interpolate import BSpline
+
+    rng = np.random.default_rng(20)
+    for _ in range(400):
+        curve = random_curve(rng, d=int(rng.choice([1, 2, 3])))
+        s = rng.uniform(0.0, 1.0, int(rng.integers(1, 40)))
+        s[: int(rng.integers(0, 3))] = rng.choice([0.0, 1.0, -0.0, -1e-13, 1.0 + 1e-13])
+        assert same(basis_mod.check_parameters(s), check_parameters_old(s))
+        order = int(rng.integers(0, 4))
+        spline = BSpline(curve.knots, curve._homogeneous, curve.degree, extrapolate=False)
+        clipped = check_parameters_old(s)
+        H = np.stack([spline(clipped, nu=k) for k in range(order + 1)])
+        old = rational_derivatives_old(H)
+        for a, b in zip(curve.derivatives(s, order), old, strict=True):
+            assert same(a, b)
+        for a, b in zip(basis_mod.rational_derivatives(H), old, strict=True):
+            assert same(a, b)
+    for bad in ([0.5, np.nan], [0.5, 1.0 + 1e-9], [-1e-9], [np.inf]):
+        with pytest.raises(ValueError) as exc:
+            basis_mod.check_parameters(np.array(bad))
+        with pytest.raises(ValueError) as exc_old:
+            check_parameters_old(np.array(bad))
+        assert str(exc.value) == str(exc_old.value)
+
+
+def sampled_evaluate_old(basis: SampledBasis, P: np.ndarray, w: np.ndarray):
+    """SampledBasis.evaluate's numpy form (one GEMM, then the quotient rule in numpy)."""
+    N, n, d = P.shape
+    m = basis.n_samples
+    first, band = basis.band
+    mats = np.zeros((3, m, n))
+    cols = first[:, None] + np.arange(band.shape[2])[None, :]
+    np.put_along_axis(mats, np.broadcast_to(cols, (3, m, band.shape[2])), band, axis=2)
+    H = np.empty((n, d + 1, N))
+    wt = w.T
+    np.multiply(P.transpose(1, 2, 0), wt[:, None, :], out=H[:, :d, :])
+    H[:, d, :] = wt
+    R = np.matmul(np.ascontiguousarray(mats.reshape(3 * m, n)), H.reshape(n, (d + 1) * N))
+    R4 = R.reshape(3, m, d + 1, N)
+    inv = 1.0 / R4[0, :, d:]
+    r1 = R4[1, :, d:] * inv
+    r2 = R4[2, :, d:] * inv
+    out = np.empty((3, m, d, N))
+    C, D1, D2 = out[0], out[1], out[2]
+    np.multiply(R4[0, :, :d], inv, out=C)
+    np.multiply(R4[1, :, :d], inv, out=D1)
+    D1 -= r1 * C
+    np.multiply(R4[2, :, :d], inv, out=D2)
+    r1 *= 2.0
+    D2 -= r1 * D1
+    D2 -= r2 * C
+    return mats, out.transpose(0, 3, 1, 2)
+
+
+def test_sampled_basis_evaluation_matches_the_numpy_quotient_rule():
+    rng = np.random.default_rng(22)
+    for _ in range(300):
+        curve = random_curve(rng)
+        basis = SampledBasis(curve.degree, curve.knots, rng.uniform(0, 1, int(rng.integers(1, 80))))
+        N, d = int(rng.integers(1, 25)), int(rng.choice([1, 2, 3]))
+        P = rng.normal(size=(N, curve.n_ctrl, d)) * 500.0
+        w = rng.uniform(0.3, 3.0, (N, curve.n_ctrl))
+        mats, old = sampled_evaluate_old(basis, P, w)
+        assert same(basis.matrices, mats)
+        for a, b in zip(basis.evaluate(P, w), old, strict=True):
+            assert same(a, b)
+
+
 def post_init_old(P, w, degree, knots):
     """What the constructor stored before (validation by numpy, H by concatenate)."""
     P = np.array(P, dtype=float)
@@ -312,6 +424,91 @@ def test_constructor_stores_the_same_arrays_and_rejects_the_same_knots():
         assert msg in str(exc.value)
     with pytest.raises(ValueError, match="control_points must be finite"):
         NurbsCurve(np.array([[0.0, 0.0], [1.0, np.nan], [2.0, 0.0], [3.0, 0.0]]), None, 3)
+
+
+def refine_old(curve: NurbsCurve, n_target: int) -> NurbsCurve:
+    p = curve.degree
+    U = np.asarray(curve.knots, dtype=float)
+    w = np.asarray(curve.weights, dtype=float)
+    H = np.hstack([np.asarray(curve.control_points, dtype=float) * w[:, None], w[:, None]])
+    while H.shape[0] < n_target:
+        spans = np.diff(U)
+        k = int(np.argmax(spans))
+        u = 0.5 * (U[k] + U[k + 1])
+        Q = np.empty((H.shape[0] + 1, H.shape[1]))
+        Q[: k - p + 1] = H[: k - p + 1]
+        Q[k + 1 :] = H[k:]
+        for i in range(k - p + 1, k + 1):
+            a = (u - U[i]) / (U[i + p] - U[i])
+            Q[i] = a * H[i] + (1.0 - a) * H[i - 1]
+        H = Q
+        U = np.concatenate([U[: k + 1], [u], U[k + 1 :]])
+    return NurbsCurve(H[:, :-1] / H[:, -1:], H[:, -1], p, U)
+
+
+def direct_from_cut_old(tail, goal, yaw_goal, min_turn_radius_m):
+    from companion.planning.initial_path import kept_start
+
+    kept = kept_start(tail)
+    if kept is None:
+        return None
+    cp, w, u4, u5 = kept
+    goal = np.asarray(goal, dtype=float)
+    d = np.array([np.cos(yaw_goal), np.sin(yaw_goal)])
+    dist = float(np.linalg.norm(goal - cp[2]))
+    n = int(np.clip(round(dist / 250.0) + 6, 7, 16))
+    lam = max(min(dist / 3.0, 3.0 * min_turn_radius_m), 1.0)
+    end = [goal - lam * d, goal - (2.0 / 3.0) * lam * d, goal]
+    inner = [cp[2] + t * (end[0] - cp[2]) for t in np.linspace(0.0, 1.0, n - 4)[1:-1]]
+    P = np.vstack([cp[:3], inner, end])
+    weights = np.concatenate([w[:3], np.ones(n - 3)])
+    rest = np.linspace(u5, 1.0, n - 4)[1:-1]
+    knots = np.concatenate([np.zeros(4), [u4, u5], rest, np.ones(4)])
+    try:
+        return NurbsCurve(P, weights, 3, knots)
+    except ValueError:
+        return None
+
+
+def curve_arrays(c):
+    return None if c is None else (c.control_points, c.weights, c.degree, c.knots, c._homogeneous)
+
+
+def test_refine_and_the_fresh_path_from_a_cut_match_the_numpy_forms():
+    from companion.planning.initial_path import direct_from_cut, refine
+
+    rng = np.random.default_rng(21)
+    fresh = 0
+    for _ in range(600):
+        curve = random_curve(rng, d=int(rng.choice([2, 3])))
+        n_target = int(rng.integers(curve.n_ctrl - 1, curve.n_ctrl + 12))
+        new, old = curve_arrays(refine(curve, n_target)), curve_arrays(refine_old(curve, n_target))
+        assert all(same(a, b) for a, b in zip(new, old, strict=True))
+        tail = random_curve(rng, n=int(rng.integers(5, 18)), p=int(rng.choice([2, 3, 3])))
+        goal = tail.control_points[0] + rng.normal(size=2) * rng.choice([10.0, 500.0, 5000.0])
+        if rng.random() < 0.05:
+            goal = tail.control_points[2].copy()  # no distance left
+        yaw, radius = float(rng.uniform(-4, 4)), float(rng.choice([100.0, 30.0]))
+        new, old = (
+            direct_from_cut(tail, goal, yaw, radius),
+            direct_from_cut_old(tail, goal, yaw, radius),
+        )
+        assert (new is None) == (old is None)
+        if new is not None:
+            fresh += 1
+            assert all(
+                same(a, b) for a, b in zip(curve_arrays(new), curve_arrays(old), strict=True)
+            )
+    assert fresh > 200
+    # a u5 so close to 1 that the uniform interior knots collapse onto it: both refuse
+    tail = NurbsCurve(np.zeros((8, 2)) + np.arange(8)[:, None], None, 3,
+                      [0, 0, 0, 0, 0.5, 1 - 1e-16, 1 - 1e-16, 1 - 1e-16, 1, 1, 1, 1])  # fmt: skip
+    goal = np.array([1e5, 0.0])
+    assert (
+        direct_from_cut(tail, goal, 0.0, 100.0)
+        is None
+        is direct_from_cut_old(tail, goal, 0.0, 100.0)
+    )
 
 
 # ---------------------------------------------------------------------------- traffic
@@ -512,6 +709,52 @@ def test_problem_construction_matches_the_numpy_forms():
         assert same(prob.bounds, b_old) and same(prob.x0, x_old) and prob.dim == x_old.size
 
 
+def decode_old(problem: CurveProblem, X):
+    X = np.atleast_2d(np.asarray(X, dtype=float))
+    N = X.shape[0]
+    k = problem.k
+    P = np.broadcast_to(problem.P0, (N, problem.n, 2)).copy()
+    w = np.broadcast_to(problem.w0, (N, problem.n)).copy()
+    if k:
+        P[:, problem.free_idx] += X[:, : 2 * k].reshape(N, k, 2)
+        w[:, problem.free_idx] *= np.exp(X[:, 2 * k : 3 * k])
+    col = 3 * k
+    if problem.has_start:
+        lam = X[:, col][:, None]
+        P[:, 1] = problem.s_pt + (2.0 / 3.0) * lam * problem.d_start
+        P[:, 2] = problem.s_pt + lam * problem.d_start
+        col += 1
+    if problem.has_goal:
+        lam = X[:, col][:, None]
+        P[:, problem.n - 3] = problem.g_pt - lam * problem.d_goal
+        P[:, problem.n - 2] = problem.g_pt - (2.0 / 3.0) * lam * problem.d_goal
+    return P, w
+
+
+def test_decode_matches_the_numpy_form():
+    rng = np.random.default_rng(23)
+    for i in range(400):
+        prob, kw, _ = random_problem(rng)
+        if i % 10 == 0 and prob.n >= 8:  # given free points, one twice (numpy's += keeps one)
+            free = np.array([3, 4, 4, prob.n - 4])
+            prob = CurveProblem(
+                prob.base,
+                LIM,
+                free_idx=free,
+                goal_pose=kw["goal_pose"],
+                start_pose=kw["start_pose"],
+            )
+        X = prob.x0 + rng.normal(size=(int(rng.integers(1, 12)), prob.dim)) * 50.0
+        for a, b in zip(prob.decode(X), decode_old(prob, X), strict=True):
+            assert same(a, b)
+        curve = prob.curve(X[0])
+        P, w = decode_old(prob, X[:1])
+        assert same(curve.control_points, P[0]) and same(curve.weights, w[0])
+    prob = CurveProblem(random_curve(rng, n=9, p=3), LIM, goal_pose=(np.zeros(2), 0.0))
+    with pytest.raises(ValueError, match="X must have shape"):
+        prob.decode(np.zeros((2, prob.dim - 1)))
+
+
 def test_evaluate_assembles_as_the_numpy_form():
     rng = np.random.default_rng(17)
     lims = [LIM, replace(LIM, zone_weight=1.0), replace(LIM, length_cap_weight=3.0)]
@@ -538,6 +781,30 @@ def test_evaluate_assembles_as_the_numpy_form():
 # ---------------------------------------------------------------------------- candidates
 
 
+def detour_profile_old(arc_m, end_m, amplitude_m, kappa_budget_per_m):
+    arc = np.asarray(arc_m, dtype=float)
+    if end_m <= 0.0 or amplitude_m <= 0.0:
+        return np.zeros_like(arc)
+    ramp = min(np.pi * np.sqrt(amplitude_m / (2.0 * kappa_budget_per_m)), 0.5 * end_m)
+    amp = min(amplitude_m, 2.0 * kappa_budget_per_m * ramp * ramp / np.pi**2)
+    up = 0.5 * (1.0 - np.cos(np.pi * np.clip(arc / ramp, 0.0, 1.0)))
+    down = 0.5 * (1.0 - np.cos(np.pi * np.clip((end_m - arc) / ramp, 0.0, 1.0)))
+    return amp * up * down
+
+
+def test_detour_profile_matches_the_numpy_form():
+    rng = np.random.default_rng(19)
+    for _ in range(3000):
+        arc = np.sort(rng.uniform(-50.0, 3000.0, int(rng.integers(1, 9))))
+        end = float(rng.choice([0.0, -1.0, rng.uniform(1.0, 3000.0)]))
+        amp = float(rng.choice([0.0, 60.0, 120.0, 320.0, rng.uniform(0.0, 500.0)]))
+        budget = float(rng.choice([0.0045, rng.uniform(1e-4, 0.02)]))
+        assert same(
+            cand_mod.detour_profile(arc, end, amp, budget),
+            detour_profile_old(arc, end, amp, budget),
+        )
+
+
 def control_arcs_old(problem: CurveProblem):
     U = np.asarray(problem.base.knots, dtype=float)
     p = problem.base.degree
@@ -561,7 +828,7 @@ def warm_start_old(problem, *, pop_size, detour_offsets_m: Sequence[float], init
         budget = 0.5 * problem.limits.kappa_plan_per_m
         seen: set[float] = set()
         for off in detour_offsets_m:
-            prof = cand_mod.detour_profile(a_free, a_end, float(off), budget)
+            prof = detour_profile_old(a_free, a_end, float(off), budget)
             key = round(float(prof.max(initial=0.0)), 1)
             if key <= 0.0 or key in seen:
                 continue
