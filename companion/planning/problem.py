@@ -350,6 +350,10 @@ def _decode_kernel(X, P0, w0, free_idx, ew, start, goal):
     return P, w
 
 
+_NO_ZONES = np.empty(0)
+_NO_ZONES.setflags(write=False)
+
+
 @njit(cache=True)
 def _assemble_kernel(f, g_kappa, g_zone, g_traffic, length, cap, cap_weight, zone_weight):
     """``CurveProblem._assemble`` (with ``_length_violation``) row by row: the same formulas
@@ -359,8 +363,9 @@ def _assemble_kernel(f, g_kappa, g_zone, g_traffic, length, cap, cap_weight, zon
     f_out = np.empty(N)
     g = np.empty((N, N_CONSTRAINTS))
     capped = math.isfinite(cap)
+    zones = g_zone.shape[0] != 0  # empty: no zones, g_zone -1 (_aggregate of nothing)
     for i in range(N):
-        gz = g_zone[i]
+        gz = g_zone[i] if zones else -1.0
         if zone_weight != 1.0 and gz > 0.0:
             gz = zone_weight * gz
         g_len = -1.0
@@ -601,10 +606,8 @@ class CurveProblem:
         in numpy (the reference)."""
         X = np.ascontiguousarray(np.atleast_2d(np.asarray(X, dtype=float)))
         f, gk, gv, length, pts = evaluate_population(X, *self._kernel_args())
-        if len(self.zones):
-            gz = _aggregate(self._zone_violation(pts))
-        else:
-            gz = np.full(X.shape[0], -1.0)
+        # no zones: g_zone is -1 (nothing checked), which the kernel fills in for an empty gz
+        gz = _aggregate(self._zone_violation(pts)) if len(self.zones) else _NO_ZONES
         lim = self.limits  # _assemble's formulas, in one compiled pass
         cap = float(self.length_cap_m)
         weights = float(lim.length_cap_weight), float(lim.zone_weight)

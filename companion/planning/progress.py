@@ -296,9 +296,13 @@ class MissionProgress:
         while self.next_waypoint < len(self.waypoints):
             wp = self.waypoints[self.next_waypoint]
             d = pos - self._wp_pos[self.next_waypoint]
-            along = float(np.dot(d, self._goal_dir[self.next_waypoint - 1]))
             near = np.hypot(d[0], d[1]) <= wp.acceptance_radius_m
-            passed = self.leg >= self.next_waypoint and along >= 0.0
+            # passed: along the goal yaw beyond it (the dot product only where it decides)
+            passed = (
+                not near
+                and self.leg >= self.next_waypoint
+                and float(np.dot(d, self._goal_dir[self.next_waypoint - 1])) >= 0.0
+            )
             if not (near or passed):
                 return
             self.next_waypoint += 1

@@ -49,7 +49,7 @@ def intruders_at_cut(
         if not (_finite(p0) and _finite(v) and math.isfinite(tr.t_s)):
             flags.add("bad_track")
             continue
-        dist = float(np.hypot(float(p0[0]) - pos_n, float(p0[1]) - pos_e))
+        dist = _hypot(float(p0[0]) - pos_n, float(p0[1]) - pos_e)
         if dist > lim.view_range_m:
             continue
         P.append(tr.predict(t_at).position_ned_m[:2])
@@ -61,6 +61,13 @@ def intruders_at_cut(
     if inside:
         flags.add("intruder_inside_safe_radius")
     return Intruders(np.array(P), np.array(V, dtype=float), np.array(R))
+
+
+@njit(cache=True)
+def _hypot(x: float, y: float) -> float:
+    """``np.hypot`` of two floats: the C library's hypot, which both call (Python's
+    math.hypot is its own algorithm and differs in the last bit now and then)."""
+    return math.hypot(x, y)
 
 
 def _finite(a) -> bool:
@@ -189,6 +196,31 @@ def _horizon_marks(lim: PlanningLimits) -> np.ndarray:
     return marks
 
 
+_LAST_PARAMS: tuple = (None, None)  # the last limits seen and their kernel parameters
+
+
+def _params(lim: PlanningLimits) -> np.ndarray:
+    """The kernel's parameters of ``lim`` (frozen: built once for the limits in use)."""
+    global _LAST_PARAMS
+    last = _LAST_PARAMS
+    if last[0] is lim:
+        return last[1]
+    params = np.array(
+        [
+            lim.airspeed_m_s,
+            lim.horizon_s,
+            float(lim.use_vo),
+            float(lim.vo_remaining_horizon),
+            lim.vo_min_horizon_s,
+            lim.vo_max_horizon_s,
+            float(lim.vo_whole_path),
+        ]
+    )
+    params.setflags(write=False)
+    _LAST_PARAMS = (lim, params)
+    return params
+
+
 def _f64(a: object) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=float)
 
@@ -210,17 +242,6 @@ def traffic_ok(table: CurveTable, intr: Intruders, lim: PlanningLimits) -> tuple
         idx = _sample_index(arc, _horizon_marks(lim))
     else:
         idx = np.arange(arc.size)
-    params = np.array(
-        [
-            lim.airspeed_m_s,
-            lim.horizon_s,
-            float(lim.use_vo),
-            float(lim.vo_remaining_horizon),
-            lim.vo_min_horizon_s,
-            lim.vo_max_horizon_s,
-            float(lim.vo_whole_path),
-        ]
-    )
     v = _table_traffic(
         _f64(table.points_m),
         _f64(table.tangents),
@@ -229,7 +250,7 @@ def traffic_ok(table: CurveTable, intr: Intruders, lim: PlanningLimits) -> tuple
         _f64(intr.pos_m).reshape(-1, 2),
         _f64(intr.vel_m_s).reshape(-1, 2),
         _f64(intr.radius_m).reshape(-1),
-        params,
+        _params(lim),
     )
     viol = float(np.maximum(v, 0.0).sum())
     return viol == 0.0, viol

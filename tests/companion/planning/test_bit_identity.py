@@ -191,6 +191,61 @@ def test_projection_ties_take_the_first_segment_as_argmin():
     assert same(tab.project(pos, 1e3), project_old(tab, pos, 1e3)) and tab.project(pos, 1e3) == 5.0
 
 
+def test_waypoints_reached_as_with_the_dot_product_always_computed():
+    from companion.planning.initial_path import LegPlan
+    from companion.planning.progress import MissionProgress
+    from companion.state import Waypoint
+
+    def update_reached_old(self, pos, flags):
+        while self.next_waypoint < len(self.waypoints):
+            wp = self.waypoints[self.next_waypoint]
+            leg = self.legs[self.next_waypoint - 1]
+            d = pos - wp.position_m
+            along = float(np.dot(d, [np.cos(leg.yaw_goal_rad), np.sin(leg.yaw_goal_rad)]))
+            near = np.hypot(d[0], d[1]) <= wp.acceptance_radius_m
+            passed = self.leg >= self.next_waypoint and along >= 0.0
+            if not (near or passed):
+                return
+            self.next_waypoint += 1
+            flags.add("waypoint_reached")
+            if self.next_waypoint >= len(self.waypoints):
+                self.mission_complete = True
+                flags.add("mission_complete")
+                return
+            if self.next_waypoint >= self.leg + 3:
+                self._resync(flags)
+
+    rng = np.random.default_rng(25)
+    for _ in range(200):
+        pts = np.cumsum(rng.normal(size=(int(rng.integers(2, 6)), 2)) * 300.0, axis=0)
+        yaws = rng.uniform(-3, 3, len(pts))
+        wps = [
+            Waypoint(*p, float(y), float(rng.uniform(5, 80)))
+            for p, y in zip(pts, yaws, strict=True)
+        ]
+        legs = []
+        for i in range(len(pts) - 1):
+            line = NurbsCurve(
+                pts[i] + np.linspace(0, 1, 7)[:, None] * (pts[i + 1] - pts[i]), None, 3
+            )
+            legs.append(LegPlan(line, True, (), {}, float(yaws[i]), float(yaws[i + 1])))
+        new, old = MissionProgress(wps, legs, None), MissionProgress(wps, legs, None)
+        for _ in range(60):
+            pos = pts[int(rng.integers(len(pts)))] + rng.normal(size=2) * rng.choice(
+                [5.0, 60.0, 300.0]
+            )
+            leg = int(rng.integers(len(legs)))  # the cut point's leg, ahead or behind
+            new.leg = old.leg = max(leg, new.leg)
+            f_new: set[str] = set()
+            f_old: set[str] = set()
+            new.update_reached(pos, f_new)
+            update_reached_old(old, pos, f_old)
+            assert f_new == f_old and new.next_waypoint == old.next_waypoint
+            assert new.leg == old.leg and new.mission_complete == old.mission_complete
+            if new.mission_complete:
+                break
+
+
 # ---------------------------------------------------------------------------- nurbs
 
 
@@ -578,6 +633,19 @@ def intruders_at_cut_old(tracks, pos, now, t_cut, lim, flags):
     return Intruders(P, V, R)
 
 
+def test_compiled_hypot_is_numpys():
+    from companion.planning.traffic import _hypot
+
+    rng = np.random.default_rng(24)
+    x = rng.normal(size=20000) * 10.0 ** rng.integers(-300, 300, 20000)
+    y = rng.normal(size=20000) * 10.0 ** rng.integers(-300, 300, 20000)
+    x[:8] = [np.inf, -np.inf, np.nan, 0.0, -0.0, 5e-324, 1e308, 3.0]
+    y[:8] = [np.nan, 1.0, np.inf, -0.0, 0.0, 5e-324, 1e308, 4.0]
+    assert all(
+        same(_hypot(float(a), float(b)), float(np.hypot(a, b))) for a, b in zip(x, y, strict=True)
+    )
+
+
 def test_intruders_at_cut_matches_the_numpy_form():
     rng = np.random.default_rng(15)
     for _ in range(1500):
@@ -776,6 +844,12 @@ def test_evaluate_assembles_as_the_numpy_form():
             prob.limits = replace(LIM, zone_weight=zw)
             new = problem_mod._assemble_kernel(*vals, float(cap), prob.limits.length_cap_weight, zw)
             assert all(same(a, b) for a, b in zip(new, assemble_old(prob, *vals), strict=True))
+            no_zones = vals.copy()
+            no_zones[2] = -1.0  # what evaluate passed without zones: np.full(N, -1.0)
+            args = float(cap), prob.limits.length_cap_weight, zw
+            empty = problem_mod._assemble_kernel(*vals[:2], np.empty(0), *vals[3:], *args)
+            old = assemble_old(prob, *no_zones)
+            assert all(same(a, b) for a, b in zip(empty, old, strict=True))
 
 
 # ---------------------------------------------------------------------------- candidates
