@@ -85,6 +85,7 @@ from numba import njit
 from companion.planning.basis import SampledBasis, curvature_from_derivatives
 from companion.planning.kernels import basis_band, evaluate_population
 from companion.planning.nurbs import NurbsCurve
+from companion.planning.zone_kernel import zone_arrays, zone_violation
 from mission.zones import ZoneSet
 
 __all__ = ["PlanningLimits", "Intruders", "CurveProblem", "sample_parameters", "traffic_violation"]
@@ -627,7 +628,12 @@ class CurveProblem:
         return f, g
 
     def _zone_violation(self, pts: np.ndarray) -> np.ndarray:
-        return self.zones.violation(pts, self.limits.safe_radius_m + self.limits.zone_margin_m)
+        """``ZoneSet.violation`` of ``pts`` (..., 2) inflated by the safe radius and the zone
+        margin, compiled (:mod:`companion.planning.zone_kernel`: the same bits)."""
+        flat = np.ascontiguousarray(pts, dtype=float).reshape(-1, 2)
+        inflate = float(self.limits.safe_radius_m + self.limits.zone_margin_m)
+        out = zone_violation(flat, inflate, *zone_arrays(self.zones))
+        return out.reshape(pts.shape[:-1])
 
     def report(self, x: np.ndarray) -> dict:
         """Figures for one decision vector: length, max kappa, min zone clearance, violation."""
