@@ -34,6 +34,7 @@ __all__ = ["BAND_STEP_DEG", "resolution", "band_curve", "dubins_points"]
 BAND_STEP_DEG = 2.0
 CURVE_RADIUS_FACTOR = 1.15
 TIME_STEP_S = 0.25
+TWO_PI = 2.0 * math.pi
 START_M = 20.0  # the kept start of the bands' curve (position, tangent, curvature) is this short
 
 
@@ -57,6 +58,45 @@ def _clearances(own, q, radius):
                     nan = True
                 elif v < best:
                     best = v
+        out[a] = math.nan if nan else best
+    return out
+
+
+@njit(cache=True)
+def _track_margins(p0n, p0e, psi0, delta, v, omega, t, q, radius):
+    """``_clearances(_own_paths(...), q, radius)`` without the (A, T, 2) paths: each path's
+    points computed where they are used, with ``_own_paths``' operations in its order."""
+    n_a, n_t, n_i = delta.shape[0], t.shape[0], q.shape[1]
+    r = v / omega
+    s0, c0 = math.sin(psi0), math.cos(psi0)
+    out = np.empty(n_a)
+    for a in range(n_a):
+        d = delta[a]
+        s = 1.0 if d > 0 else (-1.0 if d < 0 else 0.0)
+        t_turn = abs(d) / omega
+        best = math.inf
+        nan = False
+        for k in range(n_t):
+            tt = min(t[k], t_turn)
+            psi = psi0 + s * omega * tt
+            sp, cp = math.sin(psi), math.cos(psi)
+            if s != 0:
+                xn = (r * s) * (sp - s0)
+                xe = -(r * s) * (cp - c0)
+            else:
+                xn = v * tt * c0
+                xe = v * tt * s0
+            rest = max(t[k] - t_turn, 0.0) * v
+            xn = p0n + xn + rest * cp
+            xe = p0e + xe + rest * sp
+            for i in range(n_i):
+                dn = xn - q[k, i, 0]
+                de = xe - q[k, i, 1]
+                m = math.sqrt(dn * dn + de * de) - radius[i]
+                if m != m:
+                    nan = True
+                elif m < best:
+                    best = m
         out[a] = math.nan if nan else best
     return out
 
@@ -87,9 +127,12 @@ def resolution(
     v = lim.airspeed_m_s
     omega = v * lim.kappa_plan_per_m
     t = np.arange(0.0, lookahead_s + 1e-9, TIME_STEP_S)
-    own = _own_paths(np.asarray(p0, float), float(psi0), delta, v, omega, t)  # (A, T, 2)
+    p0 = np.asarray(p0, float)
     q = intr.pos_m[None, :, :] + t[:, None, None] * intr.vel_m_s[None, :, :]  # (T, I, 2)
-    margin = _clearances(own, np.ascontiguousarray(q), intr.radius_m.astype(float))  # (A,)
+    radius = intr.radius_m.astype(float)
+    margin = _track_margins(
+        float(p0[0]), float(p0[1]), float(psi0), delta, float(v), float(omega), t, q, radius
+    )  # (A,): the smallest predicted clearance on each track
     free = margin >= 0.0
     # nearest the current course; a right turn (delta > 0) first on ties
     order = np.lexsort((-np.sign(delta), np.abs(delta)))
@@ -98,7 +141,8 @@ def resolution(
     else:
         a = int(np.argmax(margin))
     # hold the track until every intruder's closest approach on it has passed
-    k_cpa = np.argmin(np.linalg.norm(own[a][:, None, :] - q, axis=-1), axis=0)  # (I,)
+    own = _own_paths(p0, float(psi0), delta[a : a + 1], v, omega, t)[0]  # (T, 2)
+    k_cpa = np.argmin(np.linalg.norm(own[:, None, :] - q, axis=-1), axis=0)  # (I,)
     t_turn = abs(delta[a]) / omega
     hold = float(max(t[k_cpa].max() if k_cpa.size else 0.0, t_turn) + 2.0)
     return float(psi0 + delta[a]), min(hold, lookahead_s), bool(free[a])
@@ -110,66 +154,112 @@ def dubins_points(
     """Points ``step_m`` apart along the shortest turn-straight-turn path (Dubins CSC: RSR,
     LSL, RSL, LSR at radius ``r``) from pose (p0, psi0) to (p1, psi1); course psi from north
     towards east, so a right turn increases it. None if no CSC path exists."""
-    best = None
+    p0, p1 = np.asarray(p0, dtype=float), np.asarray(p1, dtype=float)
+    ok, out = _dubins_points(p0[0], p0[1], float(psi0), p1[0], p1[1], float(psi1), float(r),
+                             float(step_m))  # fmt: skip
+    return out if ok else None
+
+
+@njit(cache=True)
+def _dubins_points(p0n, p0e, psi0, p1n, p1e, psi1, r, step_m):
+    """:func:`dubins_points` compiled: (found, points (n, 2))."""
+    best = math.inf
+    found = False
+    bs0 = ba0 = bh = bl = bs1 = ba1 = 0.0
     for s0 in (1.0, -1.0):  # +1: right turn (clockwise seen from above)
         for s1 in (1.0, -1.0):
-            c0 = p0 + s0 * r * np.array([-np.sin(psi0), np.cos(psi0)])
-            c1 = p1 + s1 * r * np.array([-np.sin(psi1), np.cos(psi1)])
-            dc = c1 - c0
-            dist = float(np.hypot(*dc))
+            c0n = p0n + s0 * r * -math.sin(psi0)
+            c0e = p0e + s0 * r * math.cos(psi0)
+            c1n = p1n + s1 * r * -math.sin(psi1)
+            c1e = p1e + s1 * r * math.cos(psi1)
+            dn, de = c1n - c0n, c1e - c0e
+            dist = math.hypot(dn, de)
             if s0 == s1:
                 if dist < 1e-9:
                     continue
-                heading = float(np.arctan2(dc[1], dc[0]))
+                heading = math.atan2(de, dn)
                 length = dist
             else:
                 if dist < 2.0 * r:
                     continue
-                length = float(np.sqrt(dist * dist - 4.0 * r * r))
-                heading = float(np.arctan2(dc[1], dc[0])) + s0 * np.arctan2(2.0 * r, length)
-            a0 = (s0 * (heading - psi0)) % (2.0 * np.pi)
-            a1 = (s1 * (psi1 - heading)) % (2.0 * np.pi)
+                length = math.sqrt(dist * dist - 4.0 * r * r)
+                heading = math.atan2(de, dn) + s0 * math.atan2(2.0 * r, length)
+            a0 = (s0 * (heading - psi0)) % TWO_PI
+            a1 = (s1 * (psi1 - heading)) % TWO_PI
             total = r * (a0 + a1) + length
-            if best is None or total < best[0]:
-                best = (total, s0, a0, heading, length, s1, a1)
-    if best is None:
-        return None
-    total, s0, a0, heading, length, s1, a1 = best
+            if not found or total < best:
+                found = True
+                best, bs0, ba0, bh, bl, bs1, ba1 = total, s0, a0, heading, length, s1, a1
+    if not found:
+        return False, np.zeros((0, 2))
+    total, s0, a0, heading, length, s1, a1 = best, bs0, ba0, bh, bl, bs1, ba1
     d = np.arange(0.0, total + 1e-9, step_m)
-    c0 = p0 + s0 * r * np.array([-np.sin(psi0), np.cos(psi0)])
-    c1 = p1 + s1 * r * np.array([-np.sin(psi1), np.cos(psi1)])
-    q0 = c0 + s0 * r * np.array([np.sin(heading), -np.cos(heading)])
-    # the first turn, the straight, the last turn: each sample on the part its distance is in
-    psi_a = psi0 + s0 * d / r
-    turn0 = c0 + s0 * r * np.column_stack([np.sin(psi_a), -np.cos(psi_a)])
-    straight = q0 + (d - r * a0)[:, None] * np.array([np.cos(heading), np.sin(heading)])
-    psi_b = psi1 - s1 * (total - d) / r
-    turn1 = c1 + s1 * r * np.column_stack([np.sin(psi_b), -np.cos(psi_b)])
-    part = np.where(d <= r * a0, 0, np.where(d <= r * a0 + length, 1, 2))[:, None]
-    out = np.where(part == 0, turn0, np.where(part == 1, straight, turn1))
-    return np.vstack([out, np.asarray(p1, dtype=float)[None, :]])
+    c0n = p0n + s0 * r * -math.sin(psi0)
+    c0e = p0e + s0 * r * math.cos(psi0)
+    c1n = p1n + s1 * r * -math.sin(psi1)
+    c1e = p1e + s1 * r * math.cos(psi1)
+    q0n = c0n + s0 * r * math.sin(heading)
+    q0e = c0e + s0 * r * -math.cos(heading)
+    ch, sh = math.cos(heading), math.sin(heading)
+    n = d.shape[0]
+    out = np.empty((n + 1, 2))
+    for j in range(n):  # the first turn, the straight, the last turn
+        dj = d[j]
+        if dj <= r * a0:
+            psi_a = psi0 + s0 * dj / r
+            out[j, 0] = c0n + s0 * r * math.sin(psi_a)
+            out[j, 1] = c0e + s0 * r * -math.cos(psi_a)
+        elif dj <= r * a0 + length:
+            out[j, 0] = q0n + (dj - r * a0) * ch
+            out[j, 1] = q0e + (dj - r * a0) * sh
+        else:
+            psi_b = psi1 - s1 * (total - dj) / r
+            out[j, 0] = c1n + s1 * r * math.sin(psi_b)
+            out[j, 1] = c1e + s1 * r * -math.cos(psi_b)
+    out[n, 0], out[n, 1] = p1n, p1e
+    return True, out
 
 
 def _band_points(cp, track, hold_s, aim, yaw_goal, r, v, dt):
     """Ownship points ``dt`` apart in time from cp[2]: turn onto ``track`` and hold it until
     ``hold_s``, then the Dubins CSC path to ``aim`` on ``yaw_goal`` (None if there is none)."""
+    cp = np.asarray(cp, dtype=float)
+    aim = np.asarray(aim, dtype=float)
+    ok, pts = _band_points_kernel(cp[1, 0], cp[1, 1], cp[2, 0], cp[2, 1], float(track),
+                                  float(hold_s), aim[0], aim[1], float(yaw_goal), float(r),
+                                  float(v), float(dt))  # fmt: skip
+    return pts if ok else None
+
+
+@njit(cache=True)
+def _band_points_kernel(c1n, c1e, c2n, c2e, track, hold_s, aim_n, aim_e, yaw_goal, r, v, dt):
+    """:func:`_band_points` compiled: (found, points (n, 2))."""
     omega = v / r
-    tan0 = cp[2] - cp[1]
-    psi0 = float(np.arctan2(tan0[1], tan0[0]))
+    psi0 = math.atan2(c2e - c1e, c2n - c1n)
     steps, t = 0, 0.0
     while t < hold_s:  # as many steps of dt as it takes to pass hold_s
         t += dt
         steps += 1
-    err = (track - psi0 + np.pi) % (2.0 * np.pi) - np.pi  # the turn onto the track, at omega
-    k = np.arange(1, steps + 1)
-    psi = psi0 + np.sign(err) * np.minimum(k * omega * dt, abs(err))
-    step = v * dt * np.column_stack([np.cos(psi), np.sin(psi)])
-    pts = np.vstack([cp[2][None, :], cp[2] + np.cumsum(step, axis=0)])
-    end_psi = float(psi[-1]) if steps else psi0
-    way = dubins_points(pts[-1], end_psi, aim, float(yaw_goal), r, v * dt)
-    if way is None:
-        return None
-    return np.vstack([pts, way[1:]])
+    err = (track - psi0 + math.pi) % TWO_PI - math.pi  # the turn onto the track, at omega
+    sign = 1.0 if err > 0 else (-1.0 if err < 0 else 0.0)
+    pts = np.empty((steps + 1, 2))
+    pts[0, 0], pts[0, 1] = c2n, c2e
+    sum_n = sum_e = 0.0
+    psi = psi0
+    for k in range(1, steps + 1):
+        psi = psi0 + sign * min(k * omega * dt, abs(err))
+        sum_n += v * dt * math.cos(psi)
+        sum_e += v * dt * math.sin(psi)
+        pts[k, 0], pts[k, 1] = c2n + sum_n, c2e + sum_e
+    end_psi = psi if steps else psi0
+    ok, way = _dubins_points(pts[steps, 0], pts[steps, 1], end_psi, aim_n, aim_e, yaw_goal, r,
+                             v * dt)  # fmt: skip
+    if not ok:
+        return False, np.zeros((0, 2))
+    out = np.empty((steps + way.shape[0], 2))
+    out[: steps + 1] = pts
+    out[steps + 1 :] = way[1:]
+    return True, out
 
 
 def _short_start(tail: NurbsCurve, start_m: float, max_inserts: int = 8) -> NurbsCurve:

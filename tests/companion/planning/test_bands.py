@@ -75,3 +75,121 @@ def test_compiled_clearances_are_numpys_min_of_the_norm_bit_for_bit():
             q[rng.integers(0, t), rng.integers(0, i), 0] = np.nan
         want = (np.linalg.norm(own[:, :, None, :] - q[None], axis=-1) - radius).min(axis=(1, 2))
         np.testing.assert_array_equal(_clearances(own, q, radius), want)
+
+
+def test_fused_track_margins_are_the_paths_clearances_bit_for_bit():
+    from companion.planning.bands import (
+        BAND_STEP_DEG,
+        TIME_STEP_S,
+        _clearances,
+        _own_paths,
+        _track_margins,
+    )
+
+    rng = np.random.default_rng(9)
+    delta = np.radians(np.arange(-180.0, 180.0 + 1e-9, BAND_STEP_DEG))
+    t = np.arange(0.0, 30.0 + 1e-9, TIME_STEP_S)
+    for _ in range(100):
+        v = float(rng.uniform(15.0, 45.0))
+        omega = v / float(rng.uniform(90.0, 300.0))
+        p0, psi0 = rng.normal(size=2) * 1000.0, float(rng.uniform(-np.pi, np.pi))
+        n = int(rng.integers(1, 20))
+        q = (rng.normal(size=(n, 2)) * 800.0)[None] + t[:, None, None] * rng.normal(size=(n, 2))
+        radius = rng.uniform(50.0, 100.0, n)
+        want = _clearances(_own_paths(p0, psi0, delta, v, omega, t), q, radius)
+        got = _track_margins(float(p0[0]), float(p0[1]), psi0, delta, v, omega, t, q, radius)
+        np.testing.assert_array_equal(got, want)
+
+
+# The numpy forms the compiled Dubins and band points are held to (the code they replaced).
+
+
+def _ref_dubins_points(
+    p0: np.ndarray, psi0: float, p1: np.ndarray, psi1: float, r: float, step_m: float
+) -> np.ndarray | None:
+    """The numpy form :func:`dubins_points` is held to."""
+    best = None
+    for s0 in (1.0, -1.0):  # +1: right turn (clockwise seen from above)
+        for s1 in (1.0, -1.0):
+            c0 = p0 + s0 * r * np.array([-np.sin(psi0), np.cos(psi0)])
+            c1 = p1 + s1 * r * np.array([-np.sin(psi1), np.cos(psi1)])
+            dc = c1 - c0
+            dist = float(np.hypot(*dc))
+            if s0 == s1:
+                if dist < 1e-9:
+                    continue
+                heading = float(np.arctan2(dc[1], dc[0]))
+                length = dist
+            else:
+                if dist < 2.0 * r:
+                    continue
+                length = float(np.sqrt(dist * dist - 4.0 * r * r))
+                heading = float(np.arctan2(dc[1], dc[0])) + s0 * np.arctan2(2.0 * r, length)
+            a0 = (s0 * (heading - psi0)) % (2.0 * np.pi)
+            a1 = (s1 * (psi1 - heading)) % (2.0 * np.pi)
+            total = r * (a0 + a1) + length
+            if best is None or total < best[0]:
+                best = (total, s0, a0, heading, length, s1, a1)
+    if best is None:
+        return None
+    total, s0, a0, heading, length, s1, a1 = best
+    d = np.arange(0.0, total + 1e-9, step_m)
+    c0 = p0 + s0 * r * np.array([-np.sin(psi0), np.cos(psi0)])
+    c1 = p1 + s1 * r * np.array([-np.sin(psi1), np.cos(psi1)])
+    q0 = c0 + s0 * r * np.array([np.sin(heading), -np.cos(heading)])
+    # the first turn, the straight, the last turn: each sample on the part its distance is in
+    psi_a = psi0 + s0 * d / r
+    turn0 = c0 + s0 * r * np.column_stack([np.sin(psi_a), -np.cos(psi_a)])
+    straight = q0 + (d - r * a0)[:, None] * np.array([np.cos(heading), np.sin(heading)])
+    psi_b = psi1 - s1 * (total - d) / r
+    turn1 = c1 + s1 * r * np.column_stack([np.sin(psi_b), -np.cos(psi_b)])
+    part = np.where(d <= r * a0, 0, np.where(d <= r * a0 + length, 1, 2))[:, None]
+    out = np.where(part == 0, turn0, np.where(part == 1, straight, turn1))
+    return np.vstack([out, np.asarray(p1, dtype=float)[None, :]])
+
+
+def _ref_band_points(cp, track, hold_s, aim, yaw_goal, r, v, dt):
+    """The numpy form ``_band_points`` is held to."""
+    omega = v / r
+    tan0 = cp[2] - cp[1]
+    psi0 = float(np.arctan2(tan0[1], tan0[0]))
+    steps, t = 0, 0.0
+    while t < hold_s:  # as many steps of dt as it takes to pass hold_s
+        t += dt
+        steps += 1
+    err = (track - psi0 + np.pi) % (2.0 * np.pi) - np.pi  # the turn onto the track, at omega
+    k = np.arange(1, steps + 1)
+    psi = psi0 + np.sign(err) * np.minimum(k * omega * dt, abs(err))
+    step = v * dt * np.column_stack([np.cos(psi), np.sin(psi)])
+    pts = np.vstack([cp[2][None, :], cp[2] + np.cumsum(step, axis=0)])
+    end_psi = float(psi[-1]) if steps else psi0
+    way = _ref_dubins_points(pts[-1], end_psi, aim, float(yaw_goal), r, v * dt)
+    if way is None:
+        return None
+    return np.vstack([pts, way[1:]])
+
+
+def test_compiled_dubins_and_band_points_are_the_numpy_forms_bit_for_bit():
+    from companion.planning.bands import _band_points
+
+    rng = np.random.default_rng(10)
+    for _ in range(3000):
+        p0 = rng.normal(size=2) * 500.0
+        p1 = rng.normal(size=2) * 500.0 * rng.choice([0.01, 1.0])
+        psi0, psi1 = (float(x) for x in rng.uniform(-np.pi, np.pi, 2))
+        r, step = float(rng.uniform(50.0, 300.0)), float(rng.uniform(1.0, 10.0))
+        want = _ref_dubins_points(p0, psi0, p1, psi1, r, step)
+        got = dubins_points(p0, psi0, p1, psi1, r, step)
+        assert (got is None) == (want is None)
+        if want is not None:
+            np.testing.assert_array_equal(got, want)
+    for _ in range(1000):
+        cp = np.cumsum(rng.normal(size=(3, 2)) * 20.0, axis=0)
+        args = (float(rng.uniform(-4.0, 4.0)), float(rng.choice([0.0, 2.0, 7.3, 30.0])))
+        aim, yaw = rng.normal(size=2) * 1500.0, float(rng.uniform(-np.pi, np.pi))
+        r, v = float(rng.uniform(100.0, 300.0)), float(rng.uniform(15.0, 45.0))
+        want = _ref_band_points(cp, *args, aim, yaw, r, v, 0.25)
+        got = _band_points(cp, *args, aim, yaw, r, v, 0.25)
+        assert (got is None) == (want is None)
+        if want is not None:
+            np.testing.assert_array_equal(got, want)
