@@ -232,8 +232,7 @@ class NurbsCurve:
         return self._length(a0, b0)
 
     def _length(self, a0: float, b0: float) -> float:
-        inner = np.unique(self.knots[(self.knots > a0) & (self.knots < b0)])
-        edges = np.concatenate([[a0], inner, [b0]])
+        edges = _span_edges(self.knots, a0, b0)  # a0, the distinct knots inside, b0
         a, b = edges[:-1], edges[1:]
         total = 0.0
         budget = None
@@ -241,7 +240,8 @@ class NurbsCurve:
             mid = 0.5 * (a + b)
             # One batch: the rule on [a, b] and on both halves (3 x 10 nodes per interval).
             est = self._gauss(np.concatenate([a, a, mid]), np.concatenate([b, mid, b]))
-            coarse, left, right = np.split(est, 3)
+            third = est.shape[0] // 3  # np.split(est, 3)
+            coarse, left, right = est[:third], est[third : 2 * third], est[2 * third :]
             fine = left + right
             if budget is None:
                 budget = _LENGTH_BUDGET * float(fine.sum()) / (b0 - a0)
@@ -373,6 +373,21 @@ class NurbsCurve:
         cands = np.concatenate(cands)
         d2 = np.sum((self._ders(cands, 0)[0] - q) ** 2, axis=1)
         return float(cands[int(np.argmin(d2))])
+
+
+@njit(cache=True)
+def _span_edges(knots, a0, b0):
+    """``np.concatenate([[a0], np.unique(knots[(knots > a0) & (knots < b0)]), [b0]])`` for
+    sorted knots (a validated curve's): the distinct knots strictly inside, in order."""
+    out = np.empty(knots.shape[0] + 2)
+    out[0] = a0
+    cnt = 1
+    for x in knots:
+        if a0 < x < b0 and (cnt == 1 or x != out[cnt - 1]):
+            out[cnt] = x
+            cnt += 1
+    out[cnt] = b0
+    return out[: cnt + 1].copy()
 
 
 @njit(cache=True)

@@ -63,10 +63,10 @@ def _project_kernel(points, arc, window_m, px, py):
     at it)``, k the segment (first minimum of the squared distance, a NaN first), f_0 the
     first segment's fraction (clipped to [0, 1]) and a_0 its along-segment product."""
     m = arc.shape[0]
-    lo, hi = 0, m  # np.searchsorted(arc, window_m) (side "left")
+    lo, hi = 0, m  # np.searchsorted(arc, window_m) (side "left"; NaN after everything)
     while lo < hi:
         mid = (lo + hi) // 2
-        if arc[mid] < window_m:
+        if arc[mid] < window_m or (window_m != window_m and arc[mid] == arc[mid]):
             lo = mid + 1
         else:
             hi = mid

@@ -400,6 +400,56 @@ def test_sampled_basis_evaluation_matches_the_numpy_quotient_rule():
             assert same(a, b)
 
 
+def length_old(curve: NurbsCurve, a0: float, b0: float) -> float:
+    """NurbsCurve._length before (np.unique, np.split; the speed from scipy's BSpline and the
+    numpy quotient rule)."""
+    from scipy.interpolate import BSpline
+
+    spline = BSpline(curve.knots, curve._homogeneous, curve.degree, extrapolate=False)
+    nodes_gl, weights_gl = np.polynomial.legendre.leggauss(10)
+
+    def gauss(a, b):
+        half = 0.5 * (b - a)
+        nodes = (0.5 * (a + b))[:, None] + half[:, None] * nodes_gl[None, :]
+        flat = nodes.reshape(-1)
+        d1 = rational_derivatives_old(np.stack([spline(flat, nu=k) for k in range(2)]))[1]
+        return half * (np.linalg.norm(d1, axis=1).reshape(nodes.shape) @ weights_gl)
+
+    inner = np.unique(curve.knots[(curve.knots > a0) & (curve.knots < b0)])
+    edges = np.concatenate([[a0], inner, [b0]])
+    a, b = edges[:-1], edges[1:]
+    total = 0.0
+    budget = None
+    for _ in range(40):
+        mid = 0.5 * (a + b)
+        est = gauss(np.concatenate([a, a, mid]), np.concatenate([b, mid, b]))
+        coarse, left, right = np.split(est, 3)
+        fine = left + right
+        if budget is None:
+            budget = 1e-10 * float(fine.sum()) / (b0 - a0)
+        ok = np.abs(fine - coarse) <= budget * (b - a)
+        total += float(fine[ok].sum())
+        if ok.all():
+            return total
+        if 2 * int((~ok).sum()) > 2048:
+            return total + float(fine[~ok].sum())
+        a, b, mid = a[~ok], b[~ok], mid[~ok]
+        a, b = np.concatenate([a, mid]), np.concatenate([mid, b])
+    return total + float(gauss(a, b).sum())
+
+
+def test_length_matches_the_numpy_form():
+    rng = np.random.default_rng(26)
+    for _ in range(150):
+        curve = random_curve(rng, d=int(rng.choice([2, 3])))
+        a0, b0 = 0.0, 1.0
+        if rng.random() < 0.5:
+            a0, b0 = sorted(float(x) for x in rng.uniform(0, 1, 2))
+            if rng.random() < 0.3:
+                a0 = float(rng.choice(curve.knots))  # from a knot
+        assert same(curve._length(a0, b0), length_old(curve, a0, b0))
+
+
 def post_init_old(P, w, degree, knots):
     """What the constructor stored before (validation by numpy, H by concatenate)."""
     P = np.array(P, dtype=float)
