@@ -227,6 +227,9 @@ def run_closed_loop(
     n_steps = int(round(duration_s / dt_s))
     t_grid = np.arange(n_steps + 1) * dt_s
     grid = traffic.truth_grid(t_grid)
+    icaos = [icao for icao, _, _, _ in grid]
+    all_pos = np.array([pos for _, _, pos, _ in grid]).reshape(len(grid), n_steps + 1, 3)
+    all_vel = np.array([vel for _, _, _, vel in grid]).reshape(len(grid), n_steps + 1, 3)
     view2 = lim.view_range_m**2
     own_rows = np.empty((n_steps + 1, 2))
     down_rows = np.empty(n_steps + 1)
@@ -285,10 +288,13 @@ def run_closed_loop(
             if plan_traffic and sensor is not None:
                 tracks = sensor.tracks(now, (state.north_m, state.east_m, own_down))
             elif plan_traffic:
+                p_k, v_k = all_pos[:, k], all_vel[:, k]  # (I, 3) every intruder at step k
+                heard = (p_k[:, 0] == p_k[:, 0]) & (
+                    np.abs(p_k[:, 2] - own_down) <= separation_band_m
+                )
                 tracks = [
-                    Track.level(icao, now, pos[k, 0], pos[k, 1], vel[k, 0], vel[k, 1])
-                    for icao, _, pos, vel in grid
-                    if pos[k, 0] == pos[k, 0] and abs(pos[k, 2] - own_down) <= separation_band_m
+                    Track.level(icaos[i], now, p_k[i, 0], p_k[i, 1], v_k[i, 0], v_k[i, 1])
+                    for i in heard.nonzero()[0].tolist()
                 ]
             if latency_clock is None:
                 res = planner.step(own, tracks, now)
