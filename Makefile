@@ -16,6 +16,8 @@ $(STAMP): pyproject.toml
 	# ~1.3 GB (opencv, vtk) that --non-interactive use never imports; pyserial (in the
 	# test extras) is all it needs beyond pymavlink.
 	$(BIN)/python -m pip install --quiet --no-deps 'MAVProxy>=1.8.70'
+	# compile the numba kernels once into their on-disk cache (~45 s on a fresh checkout)
+	$(BIN)/python -m companion.warmup
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -68,6 +68,8 @@ __all__ = [
 #: (messages of unusable content, ``TYPE.reason``). None when the companion wrote no exit
 #: record (it was killed).
 INPUT_COUNTER_KEYS = ("traffic_rejected", "link_dropped", "decode_rejected")
+READY_EXTRA_S = 120.0  # beyond the wall limit, for the companion to get ready (a first run
+# compiles the planner's kernels: companion.warmup)
 
 
 @dataclass(frozen=True)
@@ -337,18 +339,20 @@ def fly_scenario(
     try:
         # the companion plans its initial path before the aircraft exists: no sim time
         # passes while the offline paths through the no-fly zones are computed
-        while fly.poll() is None and time.monotonic() - t0 < wall_limit_s:
+        # (plus, on a fresh install, the one-off compile of the kernels: READY_EXTRA_S more)
+        while fly.poll() is None and time.monotonic() - t0 < wall_limit_s + READY_EXTRA_S:
             if "initial path ready" in paths.fly_log.read_text(errors="replace"):
                 break
             time.sleep(0.1)
         if progress is not None:
             progress(f"companion ready after {time.monotonic() - t0:.1f} s; starting the SITL")
         sitl = _start(sitl_cmd, paths.sitl_log)
-        next_progress = t0
+        t_flight = time.monotonic()  # the flight's wall limit runs from the SITL's start
+        next_progress = t_flight
         follower = TruthFollower(paths.truth)
         killer = _Killer(companion_kill, paths, fly_cmd) if companion_kill is not None else None
         step_s = min(poll_s, 0.02) if killer is not None else poll_s
-        while time.monotonic() - t0 < wall_limit_s:
+        while time.monotonic() - t_flight < wall_limit_s:
             if killer is not None:
                 fly = killer.step(follower.poll(), fly, progress)
             if fly is not None and fly.poll() is not None and (killer is None or killer.idle):

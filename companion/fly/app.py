@@ -217,6 +217,10 @@ def fly(args) -> int:  # noqa: C901 - linear start-up sequence
     from companion.process import configure_planner_process
 
     configure_planner_process(responsive_io=True)
+    from companion.warmup import warm_kernels
+
+    warm_s = warm_kernels()  # before the link: no first-call compile inside the flight
+    _err(f"compiled kernels ready in {warm_s:.1f} s {since()}")
     options = PlannerOptions(
         use_vo=not args.no_vo,
         seed=args.seed,
