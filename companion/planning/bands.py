@@ -39,25 +39,32 @@ START_M = 20.0  # the kept start of the bands' curve (position, tangent, curvatu
 
 
 @njit(cache=True)
+def _fold_clearance(xn, xe, qt, radius, best, nan):
+    """(best, nan) after the clearances |(xn, xe) - qt[i]| - radius[i] of one ownship point
+    to the intruders qt (I, 2): the smallest so far, and whether one was NaN."""
+    for i in range(qt.shape[0]):
+        dn = xn - qt[i, 0]
+        de = xe - qt[i, 1]
+        m = math.sqrt(dn * dn + de * de) - radius[i]
+        if m != m:
+            nan = True
+        elif m < best:
+            best = m
+    return best, nan
+
+
+@njit(cache=True)
 def _clearances(own, q, radius):
     """min over times and intruders of (|own[a, t] - q[t, i]| - radius[i]) per path a:
     ``own`` (A, T, 2) ownship paths, ``q`` (T, I, 2) intruder positions, ``radius`` (I,) ->
     (A,). The distance is sqrt(dn^2 + de^2) as numpy's norm over the last axis computes it;
     NaN if any term is NaN (numpy's min); +inf without intruders."""
-    n_a, n_t, n_i = own.shape[0], own.shape[1], q.shape[1]
+    n_a, n_t = own.shape[0], own.shape[1]
     out = np.empty(n_a)
     for a in range(n_a):
-        best = math.inf
-        nan = False
+        best, nan = math.inf, False
         for t in range(n_t):
-            for i in range(n_i):
-                dn = own[a, t, 0] - q[t, i, 0]
-                de = own[a, t, 1] - q[t, i, 1]
-                v = math.sqrt(dn * dn + de * de) - radius[i]
-                if v != v:
-                    nan = True
-                elif v < best:
-                    best = v
+            best, nan = _fold_clearance(own[a, t, 0], own[a, t, 1], q[t], radius, best, nan)
         out[a] = math.nan if nan else best
     return out
 
@@ -66,7 +73,7 @@ def _clearances(own, q, radius):
 def _track_margins(p0n, p0e, psi0, delta, v, omega, t, q, radius):
     """``_clearances(_own_paths(...), q, radius)`` without the (A, T, 2) paths: each path's
     points computed where they are used, with ``_own_paths``' operations in its order."""
-    n_a, n_t, n_i = delta.shape[0], t.shape[0], q.shape[1]
+    n_a, n_t = delta.shape[0], t.shape[0]
     r = v / omega
     s0, c0 = math.sin(psi0), math.cos(psi0)
     out = np.empty(n_a)
@@ -89,14 +96,7 @@ def _track_margins(p0n, p0e, psi0, delta, v, omega, t, q, radius):
             rest = max(t[k] - t_turn, 0.0) * v
             xn = p0n + xn + rest * cp
             xe = p0e + xe + rest * sp
-            for i in range(n_i):
-                dn = xn - q[k, i, 0]
-                de = xe - q[k, i, 1]
-                m = math.sqrt(dn * dn + de * de) - radius[i]
-                if m != m:
-                    nan = True
-                elif m < best:
-                    best = m
+            best, nan = _fold_clearance(xn, xe, q[k], radius, best, nan)
         out[a] = math.nan if nan else best
     return out
 

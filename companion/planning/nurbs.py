@@ -113,19 +113,9 @@ class NurbsCurve:
         """A curve from arrays or nested lists this module computed itself (a split, a knot
         insertion): the same object the constructor builds, without re-validating what is
         valid by construction (the per-replan cut builds two curves at 10 Hz)."""
-        self = object.__new__(cls)
         P = np.array(P, dtype=float)
         w = np.array(w, dtype=float)
-        k = np.array(knots, dtype=float)
-        H = _homogeneous_of(P, w)
-        for a in (P, w, k, H):
-            a.setflags(write=False)
-        object.__setattr__(self, "control_points", P)
-        object.__setattr__(self, "weights", w)
-        object.__setattr__(self, "degree", int(degree))
-        object.__setattr__(self, "knots", k)
-        object.__setattr__(self, "_homogeneous", H)
-        return self
+        return cls._owned(P, w, degree, np.array(knots, dtype=float), _homogeneous_of(P, w))
 
     @classmethod
     def _owned(
