@@ -69,6 +69,11 @@ def _rate(flags: Sequence[bool]) -> dict:
     return {"k": k, "n": n, "rate": (k / n) if n else None, "lo": lo, "hi": hi}
 
 
+def inf_if_nan(x: float) -> float:
+    """``x``, or +inf where it is NaN (only inf - inf makes a NaN among the ratios)."""
+    return math.inf if math.isnan(x) else float(x)
+
+
 def bootstrap_risk_ratio(
     arm_los: Sequence[bool], base_los: Sequence[bool], n_boot: int, seed: int
 ) -> dict:
@@ -83,7 +88,8 @@ def bootstrap_risk_ratio(
     num, den = a[idx].sum(axis=1), b[idx].sum(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         ratios = np.where(den > 0, num / np.where(den > 0, den, 1.0), np.inf)
-    lo, hi = np.percentile(ratios, [2.5, 97.5])
+        # a percentile between two infinite ratios is inf (numpy's interpolation gives NaN)
+        lo, hi = (inf_if_nan(x) for x in np.percentile(ratios, [2.5, 97.5]))
     return {"ratio": float(a.sum() / b.sum()), "lo": float(lo), "hi": float(hi), "n": n}
 
 

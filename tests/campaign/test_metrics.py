@@ -33,6 +33,17 @@ def test_bootstrap_risk_ratio_is_paired_seeded_and_brackets_the_estimate():
     assert bootstrap_risk_ratio(arm, [False] * 100, 100, 0)["ratio"] is None
 
 
+def test_bootstrap_upper_bound_is_inf_not_nan_when_resamples_lose_every_baseline_loss():
+    # one baseline loss in 5: over a quarter of the resamples have none, so the upper
+    # percentile falls between two infinite ratios
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpy's inf - inf warning is an error here
+        out = bootstrap_risk_ratio([True] * 5, [True] + [False] * 4, 2000, seed=0)
+    assert out["ratio"] == 5.0 and out["hi"] == float("inf")
+
+
 def _row(enc, arm, *, los=0, sep=100.0, nfz=0, done=True, length=1000.0, dev=0.0, cls="standard"):
     return {"encounter": enc, "arm": arm, "class": cls, "losses_of_separation": los,
             "min_separation_m": sep, "nfz_incursions": nfz, "mission_complete": done,
