@@ -26,7 +26,7 @@ from mission.scenario import load_scenario
 
 TINY = Path(__file__).with_name("tiny_model.yaml")
 ARMS = supported_arms()
-SMALL = 20  # encounters in the in-suite campaign
+SMALL = 50  # encounters in the in-suite campaign (the issue: ~50 x 4 arms)
 
 
 def _run(out: Path, count: int, arms=ARMS, *extra: str) -> int:
@@ -43,7 +43,7 @@ def _stable(rows: list[dict]) -> list[dict]:
 
 @pytest.mark.slow
 def test_small_campaign_rows_and_report(tmp_path):
-    # the issue asks for ~50 x 4 arms; 20 keep the suite's time in bounds (~4 min for 50 here)
+    # ~50 x 4 arms, as the issue asks (under a minute here on two workers, compiled loop)
     out = tmp_path / "camp"
     assert _run(out, SMALL, ARMS, "--workers", "2") == 0
     rows = RowFile(out / "rows.jsonl").read()
