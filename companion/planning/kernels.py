@@ -24,7 +24,44 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["basis_band", "evaluate_population", "aggregate_rows"]
+__all__ = [
+    "basis_band",
+    "evaluate_population",
+    "aggregate_rows",
+    "np_maximum",
+    "np_clip_array",
+    "np_clip_scalar",
+]
+
+
+# numpy's elementwise semantics for one float (NaN and -0.0 as numpy treats them), for
+# kernels that repeat a numpy form bit for bit
+
+
+@njit(cache=True)
+def np_maximum(x: float, lo: float) -> float:
+    """``np.maximum(x, lo)`` of floats (a NaN x passes through)."""
+    return x if (x >= lo or x != x) else lo
+
+
+@njit(cache=True)
+def np_clip_array(x: float, lo: float, hi: float) -> float:
+    """``np.clip(x, lo, hi)`` of floats with array bounds: (x > lo ? x : lo), then (< hi ? :
+    hi), a NaN x passing through (-0.0 against lo = 0.0 gives 0.0)."""
+    if x != x:
+        return x
+    y = x if x > lo else lo
+    return y if y < hi else hi
+
+
+@njit(cache=True)
+def np_clip_scalar(x: float, lo: float, hi: float) -> float:
+    """``np.clip(x, lo, hi)`` of floats with scalar bounds: (x < lo ? lo : x), then (> hi ?
+    hi :), a NaN x passing through (-0.0 against lo = 0.0 stays -0.0)."""
+    if x != x:
+        return x
+    y = lo if x < lo else x
+    return hi if y > hi else y
 
 
 @njit(cache=True)

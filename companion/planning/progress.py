@@ -28,6 +28,7 @@ import numpy as np
 from numba import njit
 
 from companion.planning.initial_path import LegPlan, refine
+from companion.planning.kernels import np_clip_scalar
 from companion.planning.nurbs import NurbsCurve
 from companion.state import Waypoint
 
@@ -45,16 +46,6 @@ PROJECTION_WINDOW_M = 250.0
 def _floats(a: object) -> np.ndarray:
     """``a`` as a float64 array (no copy when it is one): what the kernels compile for."""
     return a if type(a) is np.ndarray and a.dtype == np.float64 else np.asarray(a, dtype=float)
-
-
-@njit(cache=True)
-def _clip01(x: float) -> float:
-    """``np.clip(x, 0.0, 1.0)`` of one float as numpy clips with scalar bounds (x < lo ? lo,
-    then > hi ? hi: a -0.0 stays -0.0; NaN passes through)."""
-    if x != x:
-        return x
-    y = 0.0 if x < 0.0 else x
-    return 1.0 if y > 1.0 else y
 
 
 @njit(cache=True)
@@ -89,7 +80,7 @@ def _project_kernel(points, arc, window_m, px, py):
         num = 0.0  # numpy's sums start from +0.0
         num += (px - ax) * bx
         num += (py - ay) * by
-        f = _clip01(num / den)
+        f = np_clip_scalar(num / den, 0.0, 1.0)
         if i == 0:
             f0 = f
             num0 = num

@@ -23,6 +23,7 @@ from collections.abc import Sequence
 import numpy as np
 from numba import njit
 
+from companion.planning.kernels import np_clip_array, np_clip_scalar, np_maximum
 from companion.planning.problem import Intruders, PlanningLimits
 from companion.planning.progress import CurveTable
 from companion.state import Track
@@ -75,32 +76,6 @@ def _finite(a) -> bool:
     if len(a) == 2:
         return math.isfinite(a[0]) and math.isfinite(a[1])
     return bool(np.all(np.isfinite(a)))
-
-
-@njit(cache=True)
-def _max_nan(x: float, lo: float) -> float:
-    """``np.maximum(x, lo)`` of floats (a NaN x passes through)."""
-    return x if (x >= lo or x != x) else lo
-
-
-@njit(cache=True)
-def _clip(x: float, lo: float, hi: float) -> float:
-    """``np.clip(x, lo, hi)`` of floats with array bounds: (x > lo ? x : lo), then (< hi ? :
-    hi), a NaN x passing through (-0.0 against lo = 0.0 gives 0.0)."""
-    if x != x:
-        return x
-    y = x if x > lo else lo
-    return y if y < hi else hi
-
-
-@njit(cache=True)
-def _clip_scalar(x: float, lo: float, hi: float) -> float:
-    """``np.clip(x, lo, hi)`` of floats with scalar bounds: (x < lo ? lo : x), then (> hi ?
-    hi :), a NaN x passing through (-0.0 against lo = 0.0 stays -0.0)."""
-    if x != x:
-        return x
-    y = lo if x < lo else x
-    return hi if y > hi else y
 
 
 @njit(cache=True)
@@ -158,8 +133,8 @@ def _table_traffic(pts, tan, arc, idx, ipos, ivel, radius, params):
         t = arc[j] / airspeed
         dn1 = tan[j, 0]
         de1 = tan[j, 1]
-        scale = airspeed / _max_nan(math.sqrt(dn1 * dn1 + de1 * de1), 1e-12)
-        h = _clip_scalar(horizon - t, h_min, h_max)
+        scale = airspeed / np_maximum(math.sqrt(dn1 * dn1 + de1 * de1), 1e-12)
+        h = np_clip_scalar(horizon - t, h_min, h_max)
         far = not (whole and remaining) and not (arc[j] <= reach)
         for q in range(n_i):
             ivn = ivel[q, 0]
@@ -168,12 +143,12 @@ def _table_traffic(pts, tan, arc, idx, ipos, ivel, radius, params):
             py = ipos[q, 1] + t * ive - pe
             vx = dn1 * scale - ivn
             vy = de1 * scale - ive
-            vv = _max_nan(vx * vx + vy * vy, 1e-12)
+            vv = np_maximum(vx * vx + vy * vy, 1e-12)
             ts = (px * vx + py * vy) / vv
             if remaining:  # np.clip(ts, 0.0, h): h an array
-                ts = _clip(ts, 0.0, h)
+                ts = np_clip_array(ts, 0.0, h)
             else:  # np.clip(ts, 0.0, horizon)
-                ts = _clip_scalar(ts, 0.0, horizon)
+                ts = np_clip_scalar(ts, 0.0, horizon)
             px -= ts * vx
             py -= ts * vy
             v = radius[q] - math.sqrt(px * px + py * py)

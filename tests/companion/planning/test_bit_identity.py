@@ -56,20 +56,20 @@ def test_same_sees_one_ulp_and_a_signed_zero():
 def test_scalar_clips_and_maxima_follow_numpys_array_loops():
     """numpy clips differently with scalar and with array bounds (which of two equal values,
     -0.0 or 0.0, comes out); the kernels' scalar forms follow each where it is used."""
-    from companion.planning import progress, traffic
+    from companion.planning import kernels
 
     vals = [-0.0, 0.0, -1.0, 1e-300, 0.5, 1.0, 2.0, np.nan, np.inf, -np.inf]
     bounds = [(-0.0, 0.0), (0.0, 1.0), (-0.0, 1.0), (0.0, -0.0), (5.0, 15.0), (-1.0, 2.0)]
     for n in (1, 3, 20):
         for x in vals:
             arr = np.full(n, x)
-            assert same(progress._clip01(x), float(np.clip(arr, 0.0, 1.0)[-1]))
-            assert same(traffic._max_nan(x, 1e-12), float(np.maximum(arr, 1e-12)[-1]))
+            assert same(kernels.np_clip_scalar(x, 0.0, 1.0), float(np.clip(arr, 0.0, 1.0)[-1]))
+            assert same(kernels.np_maximum(x, 1e-12), float(np.maximum(arr, 1e-12)[-1]))
             for lo, hi in bounds:
                 scalar = float(np.clip(arr, lo, hi)[-1])
                 array = float(np.clip(arr, lo, np.full(n, hi))[-1])
-                assert same(traffic._clip_scalar(x, lo, hi), scalar), (x, lo, hi)
-                assert same(traffic._clip(x, lo, hi), array), (x, lo, hi)
+                assert same(kernels.np_clip_scalar(x, lo, hi), scalar), (x, lo, hi)
+                assert same(kernels.np_clip_array(x, lo, hi), array), (x, lo, hi)
 
 
 # ---------------------------------------------------------------------------- random inputs
