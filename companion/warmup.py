@@ -26,10 +26,18 @@ __all__ = ["warm_kernels"]
 def warm_kernels() -> float:
     """Run every compiled kernel once (module docstring); the elapsed seconds."""
     t0 = time.perf_counter()
+    from companion.guidance.vector_field import (
+        GuidanceParams,
+        PathTable,
+        guidance_command,
+        vector_field,
+    )
     from companion.planning.bands import band_curve, resolution
     from companion.planning.initial_path import Waypoint
+    from companion.planning.nurbs import NurbsCurve
     from companion.planning.planner import PlannerConfig
     from companion.planning.problem import Intruders, PlanningLimits
+    from companion.sim.dubins import DubinsParams, DubinsState, dubins_step
     from companion.sim.kinematic import run_closed_loop
     from companion.sim.scenarios import collision_intruder
 
@@ -46,28 +54,17 @@ def warm_kernels() -> float:
         collision_intruder(0xA1, (450.0, 0.0), 450.0 / 23.0, np.pi, 20.0),
         collision_intruder(0xA2, (600.0, 0.0), 600.0 / 23.0, -np.pi / 2, 25.0),
     )
-    config = PlannerConfig(limits=PlanningLimits(), offline_evals=400)
-    run_closed_loop(wps, intruders, zones, config, duration_s=12.0)
     lim = PlanningLimits()
+    run_closed_loop(wps, intruders, zones, PlannerConfig(lim, offline_evals=400), duration_s=12.0)
     intr = Intruders(
         np.array([[300.0, 0.0], [250.0, 120.0]]),
         np.array([[-20.0, 0.0], [0.0, -20.0]]),
         np.full(2, lim.safe_radius_m + lim.vo_margin_m),
     )
     track, hold, _ = resolution(np.zeros(2), 0.0, intr, lim, 30.0)
-    from companion.planning.nurbs import NurbsCurve
-
     tail = NurbsCurve(np.column_stack([np.linspace(0.0, 1500.0, 10), np.zeros(10)]), None, 3)
     band_curve(tail, track, hold, np.array([1500.0, 0.0]), 0.0, lim, intr)
     # guidance as the flight's setpoint loop calls it (the loop above flies compiled stretches)
-    from companion.guidance.vector_field import (
-        GuidanceParams,
-        PathTable,
-        guidance_command,
-        vector_field,
-    )
-    from companion.sim.dubins import DubinsParams, DubinsState, dubins_step
-
     table = PathTable.from_curves([tail])
     gp = GuidanceParams()
     for hint in (None, 3):
