@@ -10,11 +10,13 @@ multiply-add in a kernel changes last bits and fails here.
 from __future__ import annotations
 
 import bisect
+import math
 from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
 import pytest
+from numba import njit
 
 from companion.planning import basis as basis_mod
 from companion.planning import candidates as cand_mod
@@ -990,6 +992,305 @@ def test_warm_start_population_matches_the_row_by_row_form():
             same(a, b)
             for a, b in zip(cand_mod._control_arcs(prob), control_arcs_old(prob), strict=True)
         )
+
+
+# ---------------------------------------------------------------------------- evaluate_population
+# the previous kernel, verbatim (compiled the same way: numba, no fast-math)
+
+
+@njit
+def _fold_old(total: float, top: float, nan: bool, x: float) -> tuple[float, float, bool]:
+    """One value into a row aggregate (sum of positives, max, NaN seen)."""
+    if x != x:
+        return total, top, True
+    if x > 0.0:
+        total += x
+    if x > top:
+        top = x
+    return total, top, nan
+
+
+@njit
+def _finish_old(total: float, top: float, nan: bool, count: int) -> float:
+    """``problem._aggregate`` of one row from its fold: the sum of the positive violations
+    if any, else the largest margin (at most 0; -1 where nothing was checked)."""
+    if count == 0:
+        return -1.0
+    if nan:  # an undefined value violates (a cusp, a degenerate tangent)
+        return np.inf
+    if total > 0.0:
+        return total
+    if not math.isfinite(top):
+        return -1.0
+    return min(top, 0.0)
+
+
+@njit
+def evaluate_population_old(
+    X,
+    P0,
+    w0,
+    free_idx,
+    start,  # (5,): has_start, s_pt (2), d_start (2)
+    goal,  # (5,): has_goal, g_pt (2), d_goal (2)
+    first,
+    band,  # (3, m, width)
+    geo_idx,
+    traffic_idx,  # indices into the geometry samples checked against traffic
+    intr_pos,
+    intr_vel,
+    intr_R,
+    params,  # (9,): see CurveProblem._kernel_args
+):
+    """``kernels.evaluate_population`` as it was before its passes were vectorised: one loop
+    over the samples, candidates innermost, accumulators in arrays."""
+    N = X.shape[0]
+    n = P0.shape[0]
+    k = free_idx.shape[0]
+    m = band.shape[1]
+    width = band.shape[2]
+    G = geo_idx.shape[0]
+    n_intr = intr_pos.shape[0]
+    V = params[0]
+    kappa_plan = params[1]
+    dp_weight = params[2]
+    use_vo = params[3] != 0.0
+    horizon = params[4]
+    remaining = params[5] != 0.0
+    h_min = params[6]
+    h_max = params[7]
+    whole = params[8] != 0.0
+    f_out = np.empty(N)
+    gk_out = np.empty(N)
+    gv_out = np.empty(N)
+    len_out = np.empty(N)
+    pts_geo = np.empty((N, G, 2))
+    d1_geo = np.empty((N, G, 2))
+    arc = np.empty(G)
+    is_geo = np.full(m, -1, dtype=np.int64)
+    for a in range(G):
+        is_geo[geo_idx[a]] = a
+    s_tau = V * horizon
+    inv_plan = 1.0 / kappa_plan
+    # decode (problem.decode): homogeneous control points (n, N), candidates along rows so
+    # that the sample loop below runs over contiguous candidates
+    hx = np.empty((n, N))
+    hy = np.empty((n, N))
+    hw = np.empty((n, N))
+    dp2 = np.zeros(N)
+    for i in range(N):
+        for c in range(n):
+            hx[c, i] = P0[c, 0]
+            hy[c, i] = P0[c, 1]
+            hw[c, i] = w0[c]
+        for j in range(k):
+            c = free_idx[j]
+            dx = X[i, 2 * j]
+            dy = X[i, 2 * j + 1]
+            hx[c, i] += dx
+            hy[c, i] += dy
+            dp2[i] += dx * dx + dy * dy
+            hw[c, i] *= math.exp(X[i, 2 * k + j])
+        col = 3 * k
+        if start[0] != 0.0:
+            lam = X[i, col]
+            hx[1, i] = start[1] + (2.0 / 3.0) * lam * start[3]
+            hy[1, i] = start[2] + (2.0 / 3.0) * lam * start[4]
+            hx[2, i] = start[1] + lam * start[3]
+            hy[2, i] = start[2] + lam * start[4]
+            col += 1
+        if goal[0] != 0.0:
+            lam = X[i, col]
+            hx[n - 3, i] = goal[1] - lam * goal[3]
+            hy[n - 3, i] = goal[2] - lam * goal[4]
+            hx[n - 2, i] = goal[1] - (2.0 / 3.0) * lam * goal[3]
+            hy[n - 2, i] = goal[2] - (2.0 / 3.0) * lam * goal[4]
+        for c in range(n):
+            hx[c, i] *= hw[c, i]
+            hy[c, i] *= hw[c, i]
+    # points and rational derivatives at every sample: curvature everywhere (folded into the
+    # aggregate as it goes), points and tangents kept at the geometry samples
+    acc = np.empty((9, N))
+    kap = np.empty(N)
+    cs = np.empty((5, N))
+    tk = np.zeros(N)
+    mk = np.full(N, -np.inf)
+    nk = np.zeros(N, dtype=np.bool_)
+    for j in range(m):
+        acc[:] = 0.0
+        f0 = first[j]
+        for b in range(width):
+            c = f0 + b
+            b0 = band[0, j, b]
+            b1 = band[1, j, b]
+            b2 = band[2, j, b]
+            for i in range(N):
+                acc[0, i] += b0 * hx[c, i]
+                acc[1, i] += b0 * hy[c, i]
+                acc[2, i] += b0 * hw[c, i]
+                acc[3, i] += b1 * hx[c, i]
+                acc[4, i] += b1 * hy[c, i]
+                acc[5, i] += b1 * hw[c, i]
+                acc[6, i] += b2 * hx[c, i]
+                acc[7, i] += b2 * hy[c, i]
+                acc[8, i] += b2 * hw[c, i]
+        for i in range(N):
+            inv = 1.0 / acc[2, i]
+            r1 = acc[5, i] * inv
+            r2 = acc[8, i] * inv
+            cx = acc[0, i] * inv
+            cy = acc[1, i] * inv
+            d1x = acc[3, i] * inv - r1 * cx
+            d1y = acc[4, i] * inv - r1 * cy
+            d2x = acc[6, i] * inv - 2.0 * r1 * d1x - r2 * cx
+            d2y = acc[7, i] * inv - 2.0 * r1 * d1y - r2 * cy
+            speed2 = d1x * d1x + d1y * d1y
+            kap[i] = abs(d1x * d2y - d1y * d2x) / (speed2 * math.sqrt(speed2))
+            cs[0, i] = cx
+            cs[1, i] = cy
+            cs[2, i] = d1x
+            cs[3, i] = d1y
+            cs[4, i] = speed2
+        for i in range(N):
+            kappa = kap[i] if cs[4, i] != 0.0 else np.inf  # a cusp violates any bound
+            tk[i], mk[i], nk[i] = _fold_old(tk[i], mk[i], nk[i], 100.0 * (kappa * inv_plan - 1.0))
+        g = is_geo[j]
+        if g >= 0:
+            for i in range(N):
+                pts_geo[i, g, 0] = cs[0, i]
+                pts_geo[i, g, 1] = cs[1, i]
+                d1_geo[i, g, 0] = cs[2, i]
+                d1_geo[i, g, 1] = cs[3, i]
+    for i in range(N):
+        gk_out[i] = _finish_old(tk[i], mk[i], nk[i], m)
+        arc[0] = 0.0
+        for g in range(1, G):
+            dx = pts_geo[i, g, 0] - pts_geo[i, g - 1, 0]
+            dy = pts_geo[i, g, 1] - pts_geo[i, g - 1, 1]
+            arc[g] = arc[g - 1] + math.sqrt(dx * dx + dy * dy)
+        length = arc[G - 1]
+        len_out[i] = length
+        f_out[i] = length + dp_weight * math.sqrt(dp2[i])
+        # traffic (problem.traffic_violation)
+        tt, mt, nt = 0.0, -np.inf, False
+        count = traffic_idx.shape[0] * n_intr
+        for a in range(traffic_idx.shape[0]):
+            g = traffic_idx[a]
+            pn = pts_geo[i, g, 0]
+            pe = pts_geo[i, g, 1]
+            if not use_vo:
+                for q in range(n_intr):
+                    dn = intr_pos[q, 0] - pn
+                    de = intr_pos[q, 1] - pe
+                    tt, mt, nt = _fold_old(tt, mt, nt, intr_R[q] - math.sqrt(dn * dn + de * de))
+                continue
+            t = arc[g] / V
+            dn1 = d1_geo[i, g, 0]
+            de1 = d1_geo[i, g, 1]
+            scale = V / max(math.sqrt(dn1 * dn1 + de1 * de1), 1e-12)
+            checked = (whole and remaining) or arc[g] <= s_tau
+            if remaining:
+                h = min(max(horizon - t, h_min), h_max)
+            else:
+                h = horizon
+            for q in range(n_intr):
+                if not checked:
+                    tt, mt, nt = _fold_old(tt, mt, nt, -np.inf)
+                    continue
+                ivn = intr_vel[q, 0]
+                ive = intr_vel[q, 1]
+                rx = intr_pos[q, 0] + t * ivn - pn
+                ry = intr_pos[q, 1] + t * ive - pe
+                vx = dn1 * scale - ivn
+                vy = de1 * scale - ive
+                vv = max(vx * vx + vy * vy, 1e-12)
+                ts = (rx * vx + ry * vy) / vv
+                ts = min(max(ts, 0.0), h)
+                rx -= ts * vx
+                ry -= ts * vy
+                tt, mt, nt = _fold_old(tt, mt, nt, intr_R[q] - math.sqrt(rx * rx + ry * ry))
+        gv_out[i] = _finish_old(tt, mt, nt, count) if n_intr else -1.0
+    return f_out, gk_out, gv_out, len_out, pts_geo
+
+
+def kernel_cases(rng):
+    """Random problems (degrees 1 to 5, so band widths 2 to 6; with and without VO, start and
+    goal handles, intruders) with populations of 0 to 25 candidates around x0."""
+    limits = [
+        LIM,
+        replace(LIM, use_vo=False),
+        replace(LIM, vo_whole_path=True),
+        replace(LIM, vo_remaining_horizon=False),
+        replace(LIM, geometry_stride=1, samples_per_span=7),
+    ]
+    for i in range(160):
+        lim = limits[i % len(limits)]
+        if i % 4 == 3:  # other degrees than random_problem draws
+            curve = random_curve(rng, n=int(rng.integers(7, 20)), p=int(rng.choice([1, 4, 5])))
+            goal = (curve.control_points[-1] + rng.normal(size=2), float(rng.uniform(-3, 3)))
+            intr = random_intruders(rng, curve.control_points[0, :2])
+            prob = CurveProblem(curve, lim, goal_pose=goal, intruders=intr)
+        else:
+            prob, _, _ = random_problem(rng, lim)
+        N = int(rng.choice([0, 1, 2, 3, 4, 5, 7, 10, 16, 25]))
+        X = prob.x0 + rng.normal(size=(N, prob.dim)) * rng.choice([1.0, 30.0, 300.0])
+        X = np.ascontiguousarray(np.clip(X, prob.bounds[:, 0], prob.bounds[:, 1]))
+        yield prob, X
+
+
+def test_evaluate_population_matches_the_plain_loop():
+    """Every output byte for byte: a reordered sum, a fused multiply-add or a dropped 0.0 start
+    of a sum in the vectorised passes changes bits here."""
+    from companion.planning import kernels
+
+    rng = np.random.default_rng(29)
+    widths = set()
+    for prob, X in kernel_cases(rng):
+        args = prob._kernel_args()
+        widths.add(args[6].shape[2])
+        new = kernels.evaluate_population(X, *args)
+        old = evaluate_population_old(X, *args)
+        assert len(new) == len(old) == 5
+        assert all(same(a, b) for a, b in zip(new, old, strict=True))
+    assert widths >= {2, 3, 4, 5, 6}
+
+
+def test_evaluate_population_signed_zeros_nans_and_cusps_as_the_plain_loop():
+    from companion.planning import kernels
+
+    rng = np.random.default_rng(31)
+    curve = random_curve(rng, n=12, p=3)
+    prob = CurveProblem(curve, LIM, goal_pose=(curve.control_points[-1] + 5.0, 0.3))
+    args = list(prob._kernel_args())
+    X = np.ascontiguousarray(prob.x0 + rng.normal(size=(9, prob.dim)))
+    # every x -0.0: the sums of -0.0 products start from 0.0, so they come out +0.0
+    args[0] = args[0].copy()
+    args[0][:, 0] = -0.0
+    Xz = X.copy()
+    Xz[:, 0 : 2 * prob.k : 2] = -0.0
+    Xz[:, 3 * prob.k :] = 0.0  # goal handle length 0: no other x
+    args[4] = np.array([0.0, 0.0, 0.0, 0.0, 0.0])
+    new = kernels.evaluate_population(Xz, *args)
+    old = evaluate_population_old(Xz, *args)
+    assert all(same(a, b) for a, b in zip(new, old, strict=True))
+    assert (old[4][..., 0] == 0.0).all() and not np.signbit(old[4][..., 0]).any()
+    # NaN and inf candidates
+    Xn = X.copy()
+    Xn[1, 0] = np.nan
+    Xn[2, 2 * prob.k] = 800.0  # a weight of e**800 = inf
+    Xn[3, 2 * prob.k] = -800.0  # a weight of 0
+    args = prob._kernel_args()
+    new = kernels.evaluate_population(Xn, *args)
+    old = evaluate_population_old(Xn, *args)
+    assert all(same(a, b) for a, b in zip(new, old, strict=True))
+    # a cusp (no first derivative at a sample): both raise numba's ZeroDivisionError
+    band = args[6].copy()
+    band[1, 5, :] = 0.0
+    cusp = (*args[:6], band, *args[7:])
+    with pytest.raises(ZeroDivisionError):
+        evaluate_population_old(X, *cusp)
+    with pytest.raises(ZeroDivisionError):
+        kernels.evaluate_population(X, *cusp)
 
 
 def test_fast_paths_are_in_use():
