@@ -1,4 +1,4 @@
-"""Compiled kernels of the planner's inner loop (numba): one pass per candidate population.
+"""Compiled kernels of the planner's inner loop (numba): one call per candidate population.
 
 Input: the arrays :class:`companion.planning.problem.CurveProblem` holds (base control points
 and weights, which are free, the end handles, the banded sampled basis, the sample index sets,
@@ -7,14 +7,20 @@ the cost f, the aggregated curvature and traffic violations, the polyline length
 geometry samples (points, for the no-fly distance, which stays in numpy: ``mission.zones``).
 State: none. The same maths as the numpy terms of ``problem`` (``CurveProblem.evaluate_numpy``,
 kept as the reference the tests hold this kernel to), fused so that a population of 20 costs
-one pass over its samples instead of some forty numpy calls on small arrays, and with the
-basis used as the band it is (degree + 1 non-zero functions at a sample, not all n).
+a few compiled passes over its samples instead of some forty numpy calls on small arrays, and
+with the basis used as the band it is (degree + 1 non-zero functions at a sample, not all n).
+The passes over the samples (the basis sums, the curvature, its fold) are written branch-free
+over contiguous rows so that the compiler vectorises them (SIMD without fast-math: each lane
+does the scalar operations, in the scalar order).
 
 Floating point: the operations are those of the numpy terms but not always in the same order
 (the basis sums run over the band, the numpy GEMM over every column), so the results agree to
-rounding, not bit for bit. Runs repeat exactly: the code is compiled without fast-math and
-runs on one thread. The compiled code is cached beside this file (``cache=True``; numba falls
-back to a per-user cache directory where that is not writable).
+rounding, not bit for bit. Runs repeat exactly: the code is compiled without fast-math (no
+reassociation, no fused multiply-add) and runs on one thread; the vectorised passes give the
+bits of the plain loop they replaced (``tests/companion/planning/test_bit_identity.py`` holds
+:func:`evaluate_population` to that loop byte for byte). The compiled code is cached beside
+this file (``cache=True``; numba falls back to a per-user cache directory where that is not
+writable).
 """
 
 from __future__ import annotations
@@ -159,6 +165,168 @@ def aggregate_rows(v: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
+def _basis_sums(H, first, band, A):
+    """The nine homogeneous sums at every sample: ``A[3 k + c, i, j]`` = the sum over b =
+    0..width-1, in that order and from 0.0, of ``band[k, j, b] * H[c, i, first[j] + b]``
+    (k: order of derivative, c: x, y, w; H (3, N, n), A (9, N, m)).
+
+    The samples come in runs of one span (the same ``first``): along a run the control
+    points are fixed, so the loop over the run's samples (with the band transposed to
+    (3, width, m), contiguous in the samples) is one the compiler vectorises; width 4 (cubic)
+    written out, any other width the same sums in a loop."""
+    m = band.shape[1]
+    N = H.shape[1]
+    width = band.shape[2]
+    bt = np.empty((3, width, m))
+    for k in range(3):
+        src = band[k]
+        if width == 4:
+            d0 = bt[k, 0]
+            d1 = bt[k, 1]
+            d2 = bt[k, 2]
+            d3 = bt[k, 3]
+            for j in range(m):
+                d0[j] = src[j, 0]
+                d1[j] = src[j, 1]
+                d2[j] = src[j, 2]
+                d3[j] = src[j, 3]
+        else:
+            for j in range(m):
+                for b in range(width):
+                    bt[k, b, j] = src[j, b]
+    j0 = 0
+    while j0 < m:
+        f0 = first[j0]
+        j1 = j0 + 1
+        while j1 < m and first[j1] == f0:
+            j1 += 1
+        L = j1 - j0
+        for k in range(3):
+            if width == 4:
+                u0 = bt[k, 0, j0:j1]
+                u1 = bt[k, 1, j0:j1]
+                u2 = bt[k, 2, j0:j1]
+                u3 = bt[k, 3, j0:j1]
+                for i in range(N):
+                    x0 = H[0, i, f0]
+                    x1 = H[0, i, f0 + 1]
+                    x2 = H[0, i, f0 + 2]
+                    x3 = H[0, i, f0 + 3]
+                    y0 = H[1, i, f0]
+                    y1 = H[1, i, f0 + 1]
+                    y2 = H[1, i, f0 + 2]
+                    y3 = H[1, i, f0 + 3]
+                    w0 = H[2, i, f0]
+                    w1 = H[2, i, f0 + 1]
+                    w2 = H[2, i, f0 + 2]
+                    w3 = H[2, i, f0 + 3]
+                    ox = A[3 * k, i, j0:j1]
+                    oy = A[3 * k + 1, i, j0:j1]
+                    ow = A[3 * k + 2, i, j0:j1]
+                    for q in range(L):
+                        b0 = u0[q]
+                        b1 = u1[q]
+                        b2 = u2[q]
+                        b3 = u3[q]
+                        ox[q] = 0.0 + b0 * x0 + b1 * x1 + b2 * x2 + b3 * x3
+                        oy[q] = 0.0 + b0 * y0 + b1 * y1 + b2 * y2 + b3 * y3
+                        ow[q] = 0.0 + b0 * w0 + b1 * w1 + b2 * w2 + b3 * w3
+            else:
+                for c in range(3):
+                    for i in range(N):
+                        out = A[3 * k + c, i, j0:j1]
+                        for q in range(L):
+                            s = 0.0
+                            for b in range(width):
+                                s += bt[k, b, j0 + q] * H[c, i, f0 + b]
+                            out[q] = s
+        j0 = j1
+    return A
+
+
+@njit(cache=True, error_model="numpy")
+def _kappa_values(A, inv_plan, v, P):
+    """From the sums A (9, L) (L = N m, candidate-major): the curvature violations v (L,) =
+    100 (kappa / kappa_plan - 1) and the points and first derivatives P (4, L) (x, y, dx,
+    dy), in one branch-free loop that the compiler vectorises.
+
+    Returns True if a division had a zero divisor. Compiled with numpy's error model (no
+    check per division, IEEE results) so that the loop vectorises; the caller raises the
+    ZeroDivisionError that numba's default (Python) error model raises there, so that a
+    cusp (speed 0) still raises as it always has rather than reaching the inf below."""
+    L = v.shape[0]
+    zero = False
+    for q in range(L):
+        a2 = A[2, q]
+        inv = 1.0 / a2
+        r1 = A[5, q] * inv
+        r2 = A[8, q] * inv
+        cx = A[0, q] * inv
+        cy = A[1, q] * inv
+        d1x = A[3, q] * inv - r1 * cx
+        d1y = A[4, q] * inv - r1 * cy
+        d2x = A[6, q] * inv - 2.0 * r1 * d1x - r2 * cx
+        d2y = A[7, q] * inv - 2.0 * r1 * d1y - r2 * cy
+        speed2 = d1x * d1x + d1y * d1y
+        den = speed2 * math.sqrt(speed2)
+        zero |= (a2 == 0.0) | (den == 0.0)
+        kap = abs(d1x * d2y - d1y * d2x) / den
+        kappa = kap if speed2 != 0.0 else np.inf  # a cusp violates any bound
+        v[q] = 100.0 * (kappa * inv_plan - 1.0)
+        P[0, q] = cx
+        P[1, q] = cy
+        P[2, q] = d1x
+        P[3, q] = d1y
+    return zero
+
+
+@njit(cache=True)
+def _fold_rows(v, out):
+    """:func:`_fold` and :func:`_finish` of every row of v (N, m) into out (N,), branch-free:
+    a positive adds to the sum (which holds +0.0 or more, so that adding 0.0 otherwise keeps
+    its bits), a larger value replaces the max, a NaN only sets the flag."""
+    N, m = v.shape
+    i = 0
+    while i + 4 <= N:  # four rows side by side (independent chains)
+        t0 = t1 = t2 = t3 = 0.0
+        m0 = m1 = m2 = m3 = -np.inf
+        n0 = n1 = n2 = n3 = False
+        for j in range(m):
+            x0 = v[i, j]
+            x1 = v[i + 1, j]
+            x2 = v[i + 2, j]
+            x3 = v[i + 3, j]
+            t0 += x0 if x0 > 0.0 else 0.0
+            t1 += x1 if x1 > 0.0 else 0.0
+            t2 += x2 if x2 > 0.0 else 0.0
+            t3 += x3 if x3 > 0.0 else 0.0
+            m0 = x0 if x0 > m0 else m0
+            m1 = x1 if x1 > m1 else m1
+            m2 = x2 if x2 > m2 else m2
+            m3 = x3 if x3 > m3 else m3
+            n0 |= x0 != x0
+            n1 |= x1 != x1
+            n2 |= x2 != x2
+            n3 |= x3 != x3
+        out[i] = _finish(t0, m0, n0, m)
+        out[i + 1] = _finish(t1, m1, n1, m)
+        out[i + 2] = _finish(t2, m2, n2, m)
+        out[i + 3] = _finish(t3, m3, n3, m)
+        i += 4
+    while i < N:
+        total = 0.0
+        top = -np.inf
+        nan = False
+        for j in range(m):
+            x = v[i, j]
+            total += x if x > 0.0 else 0.0
+            top = x if x > top else top
+            nan |= x != x
+        out[i] = _finish(total, top, nan, m)
+        i += 1
+
+
+@njit(cache=True)
 def evaluate_population(
     X,
     P0,
@@ -180,7 +348,6 @@ def evaluate_population(
     n = P0.shape[0]
     k = free_idx.shape[0]
     m = band.shape[1]
-    width = band.shape[2]
     G = geo_idx.shape[0]
     n_intr = intr_pos.shape[0]
     V = params[0]
@@ -204,102 +371,68 @@ def evaluate_population(
         is_geo[geo_idx[a]] = a
     s_tau = V * horizon
     inv_plan = 1.0 / kappa_plan
-    # decode (problem.decode): homogeneous control points (n, N), candidates along rows so
-    # that the sample loop below runs over contiguous candidates
-    hx = np.empty((n, N))
-    hy = np.empty((n, N))
-    hw = np.empty((n, N))
+    # decode (problem.decode): homogeneous control points H (x, y, w; N, n)
+    H = np.empty((3, N, n))
     dp2 = np.zeros(N)
     for i in range(N):
         for c in range(n):
-            hx[c, i] = P0[c, 0]
-            hy[c, i] = P0[c, 1]
-            hw[c, i] = w0[c]
+            H[0, i, c] = P0[c, 0]
+            H[1, i, c] = P0[c, 1]
+            H[2, i, c] = w0[c]
         for j in range(k):
             c = free_idx[j]
             dx = X[i, 2 * j]
             dy = X[i, 2 * j + 1]
-            hx[c, i] += dx
-            hy[c, i] += dy
+            H[0, i, c] += dx
+            H[1, i, c] += dy
             dp2[i] += dx * dx + dy * dy
-            hw[c, i] *= math.exp(X[i, 2 * k + j])
+            H[2, i, c] *= math.exp(X[i, 2 * k + j])
         col = 3 * k
         if start[0] != 0.0:
             lam = X[i, col]
-            hx[1, i] = start[1] + (2.0 / 3.0) * lam * start[3]
-            hy[1, i] = start[2] + (2.0 / 3.0) * lam * start[4]
-            hx[2, i] = start[1] + lam * start[3]
-            hy[2, i] = start[2] + lam * start[4]
+            H[0, i, 1] = start[1] + (2.0 / 3.0) * lam * start[3]
+            H[1, i, 1] = start[2] + (2.0 / 3.0) * lam * start[4]
+            H[0, i, 2] = start[1] + lam * start[3]
+            H[1, i, 2] = start[2] + lam * start[4]
             col += 1
         if goal[0] != 0.0:
             lam = X[i, col]
-            hx[n - 3, i] = goal[1] - lam * goal[3]
-            hy[n - 3, i] = goal[2] - lam * goal[4]
-            hx[n - 2, i] = goal[1] - (2.0 / 3.0) * lam * goal[3]
-            hy[n - 2, i] = goal[2] - (2.0 / 3.0) * lam * goal[4]
+            H[0, i, n - 3] = goal[1] - lam * goal[3]
+            H[1, i, n - 3] = goal[2] - lam * goal[4]
+            H[0, i, n - 2] = goal[1] - (2.0 / 3.0) * lam * goal[3]
+            H[1, i, n - 2] = goal[2] - (2.0 / 3.0) * lam * goal[4]
         for c in range(n):
-            hx[c, i] *= hw[c, i]
-            hy[c, i] *= hw[c, i]
-    # points and rational derivatives at every sample: curvature everywhere (folded into the
-    # aggregate as it goes), points and tangents kept at the geometry samples
-    acc = np.empty((9, N))
-    kap = np.empty(N)
-    cs = np.empty((5, N))
-    tk = np.zeros(N)
-    mk = np.full(N, -np.inf)
-    nk = np.zeros(N, dtype=np.bool_)
-    for j in range(m):
-        acc[:] = 0.0
-        f0 = first[j]
-        for b in range(width):
-            c = f0 + b
-            b0 = band[0, j, b]
-            b1 = band[1, j, b]
-            b2 = band[2, j, b]
-            for i in range(N):
-                acc[0, i] += b0 * hx[c, i]
-                acc[1, i] += b0 * hy[c, i]
-                acc[2, i] += b0 * hw[c, i]
-                acc[3, i] += b1 * hx[c, i]
-                acc[4, i] += b1 * hy[c, i]
-                acc[5, i] += b1 * hw[c, i]
-                acc[6, i] += b2 * hx[c, i]
-                acc[7, i] += b2 * hy[c, i]
-                acc[8, i] += b2 * hw[c, i]
-        for i in range(N):
-            inv = 1.0 / acc[2, i]
-            r1 = acc[5, i] * inv
-            r2 = acc[8, i] * inv
-            cx = acc[0, i] * inv
-            cy = acc[1, i] * inv
-            d1x = acc[3, i] * inv - r1 * cx
-            d1y = acc[4, i] * inv - r1 * cy
-            d2x = acc[6, i] * inv - 2.0 * r1 * d1x - r2 * cx
-            d2y = acc[7, i] * inv - 2.0 * r1 * d1y - r2 * cy
-            speed2 = d1x * d1x + d1y * d1y
-            kap[i] = abs(d1x * d2y - d1y * d2x) / (speed2 * math.sqrt(speed2))
-            cs[0, i] = cx
-            cs[1, i] = cy
-            cs[2, i] = d1x
-            cs[3, i] = d1y
-            cs[4, i] = speed2
-        for i in range(N):
-            kappa = kap[i] if cs[4, i] != 0.0 else np.inf  # a cusp violates any bound
-            tk[i], mk[i], nk[i] = _fold(tk[i], mk[i], nk[i], 100.0 * (kappa * inv_plan - 1.0))
-        g = is_geo[j]
-        if g >= 0:
-            for i in range(N):
-                pts_geo[i, g, 0] = cs[0, i]
-                pts_geo[i, g, 1] = cs[1, i]
-                d1_geo[i, g, 0] = cs[2, i]
-                d1_geo[i, g, 1] = cs[3, i]
+            H[0, i, c] *= H[2, i, c]
+            H[1, i, c] *= H[2, i, c]
+    # points and rational derivatives at every sample, in passes that the compiler
+    # vectorises: the nine basis sums (A), the curvature violations (v) with the points and
+    # tangents (P), the fold of v into the aggregate; points and tangents kept at the
+    # geometry samples
+    A = np.empty((9, N, m))
+    _basis_sums(H, first, band, A)
+    v = np.empty((N, m))
+    P = np.empty((4, N, m))
+    if _kappa_values(A.reshape(9, N * m), inv_plan, v.reshape(N * m), P.reshape(4, N * m)):
+        raise ZeroDivisionError("division by zero")
+    _fold_rows(v, gk_out)
     for i in range(N):
-        gk_out[i] = _finish(tk[i], mk[i], nk[i], m)
+        for g in range(G):
+            j = geo_idx[g]
+            if is_geo[j] != g:  # a sample listed twice fills its last position only
+                continue
+            pts_geo[i, g, 0] = P[0, i, j]
+            pts_geo[i, g, 1] = P[1, i, j]
+            d1_geo[i, g, 0] = P[2, i, j]
+            d1_geo[i, g, 1] = P[3, i, j]
+    for i in range(N):
+        pg = pts_geo[i]
+        for g in range(1, G):  # the chord lengths (vectorised), then their running sum
+            dx = pg[g, 0] - pg[g - 1, 0]
+            dy = pg[g, 1] - pg[g - 1, 1]
+            arc[g] = math.sqrt(dx * dx + dy * dy)
         arc[0] = 0.0
         for g in range(1, G):
-            dx = pts_geo[i, g, 0] - pts_geo[i, g - 1, 0]
-            dy = pts_geo[i, g, 1] - pts_geo[i, g - 1, 1]
-            arc[g] = arc[g - 1] + math.sqrt(dx * dx + dy * dy)
+            arc[g] = arc[g - 1] + arc[g]
         length = arc[G - 1]
         len_out[i] = length
         f_out[i] = length + dp_weight * math.sqrt(dp2[i])
