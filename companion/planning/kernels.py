@@ -250,12 +250,11 @@ def _kappa_values(A, inv_plan, v, P):
     100 (kappa / kappa_plan - 1) and the points and first derivatives P (4, L) (x, y, dx,
     dy), in one branch-free loop that the compiler vectorises.
 
-    Returns True if a division had a zero divisor. Compiled with numpy's error model (no
-    check per division, IEEE results) so that the loop vectorises; the caller raises the
-    ZeroDivisionError that numba's default (Python) error model raises there, so that a
-    cusp (speed 0) still raises as it always has rather than reaching the inf below."""
+    Compiled with numpy's error model (no check per division, IEEE results) so that the
+    loop vectorises. A cusp (speed 0) violates by +inf; a zero weight sum gives NaN points,
+    which the constraints count as violated. (Under numba's default, Python, error model
+    both raised ZeroDivisionError, and the flight lost that replan.)"""
     L = v.shape[0]
-    zero = False
     for q in range(L):
         a2 = A[2, q]
         inv = 1.0 / a2
@@ -268,16 +267,13 @@ def _kappa_values(A, inv_plan, v, P):
         d2x = A[6, q] * inv - 2.0 * r1 * d1x - r2 * cx
         d2y = A[7, q] * inv - 2.0 * r1 * d1y - r2 * cy
         speed2 = d1x * d1x + d1y * d1y
-        den = speed2 * math.sqrt(speed2)
-        zero |= (a2 == 0.0) | (den == 0.0)
-        kap = abs(d1x * d2y - d1y * d2x) / den
+        kap = abs(d1x * d2y - d1y * d2x) / (speed2 * math.sqrt(speed2))
         kappa = kap if speed2 != 0.0 else np.inf  # a cusp violates any bound
         v[q] = 100.0 * (kappa * inv_plan - 1.0)
         P[0, q] = cx
         P[1, q] = cy
         P[2, q] = d1x
         P[3, q] = d1y
-    return zero
 
 
 @njit(cache=True)
@@ -412,8 +408,7 @@ def evaluate_population(
     _basis_sums(H, first, band, A)
     v = np.empty((N, m))
     P = np.empty((4, N, m))
-    if _kappa_values(A.reshape(9, N * m), inv_plan, v.reshape(N * m), P.reshape(4, N * m)):
-        raise ZeroDivisionError("division by zero")
+    _kappa_values(A.reshape(9, N * m), inv_plan, v.reshape(N * m), P.reshape(4, N * m))
     _fold_rows(v, gk_out)
     for i in range(N):
         for g in range(G):

@@ -1283,14 +1283,18 @@ def test_evaluate_population_signed_zeros_nans_and_cusps_as_the_plain_loop():
     new = kernels.evaluate_population(Xn, *args)
     old = evaluate_population_old(Xn, *args)
     assert all(same(a, b) for a, b in zip(new, old, strict=True))
-    # a cusp (no first derivative at a sample): both raise numba's ZeroDivisionError
+    # a cusp (no first derivative at a sample): the plain loop raised numba's
+    # ZeroDivisionError (a lost replan in a flight); the kernel counts it as violating the
+    # curvature bound by +inf, and the rest of its outputs are those of the curve without it
     band = args[6].copy()
     band[1, 5, :] = 0.0
     cusp = (*args[:6], band, *args[7:])
     with pytest.raises(ZeroDivisionError):
         evaluate_population_old(X, *cusp)
-    with pytest.raises(ZeroDivisionError):
-        kernels.evaluate_population(X, *cusp)
+    f, gk, gv, length, pts = kernels.evaluate_population(X, *cusp)
+    assert np.all(gk == np.inf)
+    ref = kernels.evaluate_population(X, *args)
+    assert same(f, ref[0]) and same(length, ref[3]) and same(pts, ref[4])
 
 
 def test_fast_paths_are_in_use():
