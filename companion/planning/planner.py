@@ -12,11 +12,14 @@ read only from the injected ``clock`` (deadline, elapsed).
 
 One step (the paper's deliberative loop), each part in its own module:
 
-1. progress: waypoints reached; the cut point ``airspeed * t_s`` beyond the aircraft's
-   projection on the current curve, where the aircraft will be when this plan takes effect;
-   the curve is split there (exact knot insertion): the piece behind is committed, the piece
-   ahead is the base of the optimisation with its first three control points fixed (position,
-   tangent and curvature continuous at the cut);
+1. progress: waypoints reached; an aircraft more than a turn radius from the point it
+   projects onto gets a fresh direct curve from where it is ("rejoined", see
+   :meth:`~companion.planning.progress.MissionProgress.rejoin`); the cut point
+   ``airspeed * t_s`` beyond the aircraft's projection on the current curve, where the
+   aircraft will be when this plan takes effect; the curve is split there (exact knot
+   insertion): the piece behind is committed, the piece ahead is the base of the
+   optimisation with its first three control points fixed (position, tangent and curvature
+   continuous at the cut);
 2. traffic: the intruders in view, predicted to the cut time;
 3. fast path: no intruder in view and no zone near a curve known to hold -> keep it; a curve
    whose zones and curvature were checked when accepted is re-checked against traffic only;
@@ -300,6 +303,12 @@ class Planner:
         prog.update_reached(pos, flags)
         if prog.mission_complete or prog.tail is None:
             return self._result(now, t0, flags)
+        if (
+            prog.off_path_m(pos) > lim.min_turn_radius_m
+            and np.hypot(state.vn_m_s, state.ve_m_s) > 1.0
+        ):
+            course = float(np.arctan2(state.ve_m_s, state.vn_m_s))
+            prog.rejoin(pos, course, lim.min_turn_radius_m, flags)
         prog.cut(pos, lim.airspeed_m_s * cfg.replan_period_s, flags)
         if prog.tail is None:
             return self._result(now, t0, flags, changed=True)

@@ -5,7 +5,7 @@ aircraft's (north_m, east_m) position and how far ahead the plan takes effect (a
 t_s). Output: the current curve (from the last cut point to the leg's goal, or None on the
 final approach), the committed pieces behind it, the whole path for guidance and the flags of
 what happened ("waypoint_reached", "mission_complete", "leg_advanced", "final_approach",
-"leg_resync").
+"leg_resync", "rejoined").
 State: the leg, the next waypoint, the current curve and its :class:`CurveTable`, whether its
 curvature and zone constraints are known to hold. Deterministic; no clock, no randomness.
 
@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from companion.planning.initial_path import LegPlan, refine
+from companion.planning.initial_path import LegPlan, refine, straight_leg
 from companion.planning.kernels import np_clip_scalar
 from companion.planning.nurbs import NurbsCurve
 from companion.state import Waypoint
@@ -270,6 +270,8 @@ class MissionProgress:
         self.head: tuple[NurbsCurve, ...] = ()  # committed pieces behind the cut
         self.table = self.leg_tables[0]
         self.static_ok = self.legs[0].feasible  # curvature and zones hold on the current curve
+        self.rejoining = False  # since the last rejoin, until the leg's goal: see ``path``
+        self._past_goal: NurbsCurve | None = None  # the straight on past it meanwhile
         # per waypoint and leg, fixed for the mission: position (2,), goal direction (2,)
         self._wp_pos = [wp.position_m for wp in self.waypoints]
         self._goal_dir = [
@@ -305,6 +307,46 @@ class MissionProgress:
             if self.next_waypoint >= self.leg + 3:
                 self._resync(flags)
 
+    def off_path_m(self, pos: np.ndarray) -> float:
+        """How far the aircraft is from the point of the current curve it projects onto (the
+        windowed projection of :meth:`CurveTable.project`); behind the curve's start, from the
+        straight line the curve starts along (an aircraft that is only late, on that line, is
+        where the curve expects it: the cut waits for it)."""
+        arc = self.table.project(pos)
+        arc_m, pts = self.table.arc_m, self.table.points_m
+        if arc < 0.0:
+            b = pts[1] - pts[0]
+            d = pos - pts[0]
+            return float(abs(d[0] * b[1] - d[1] * b[0]) / max(math.hypot(b[0], b[1]), 1e-9))
+        on = np.array([np.interp(arc, arc_m, pts[:, i]) for i in range(2)])
+        d = pos - on
+        return float(np.hypot(d[0], d[1]))
+
+    def rejoin(
+        self, pos: np.ndarray, course_rad: float, min_turn_radius_m: float, flags: set[str]
+    ) -> None:
+        """The aircraft is off the current curve (:meth:`off_path_m`): it was somewhere else
+        when the curve took effect (a planner built from a pose that was stale by then, or
+        an aircraft that circled on while the planner was busy), or it flew a way the curve
+        does not (cut across a loop). Following the curve from where the projection holds
+        would keep the cut behind an aircraft that guidance has taken elsewhere -- it can
+        take it along the next leg past a waypoint it never reaches. So the current curve
+        becomes a fresh direct one from the aircraft (position, course) to the next waypoint
+        not yet reached, with that leg's goal yaw; its curvature and zones are not known to
+        hold, so the next searches shape it ("rejoined"). Nothing behind it is kept, and
+        until the cut reaches the leg's goal the path for guidance goes on straight past the
+        goal on its yaw for two turn radii instead of along the next leg (``path``)."""
+        self.leg = max(self.leg, self.next_waypoint - 1)
+        goal, yaw = self.goal_pose
+        self.tail = straight_leg(pos, course_rad, goal, yaw, min_turn_radius_m)
+        along = np.linspace(0.0, 2.0 * min_turn_radius_m, 4)[:, None]
+        self._past_goal = NurbsCurve(goal + along * [math.cos(yaw), math.sin(yaw)], np.ones(4), 3)
+        self.table = CurveTable.of_curve(self.tail)
+        self.static_ok = False
+        self.head = ()
+        self.rejoining = True
+        flags.add("rejoined")
+
     def _resync(self, flags: set[str]) -> None:
         """The aircraft has reached the end of the leg after the current one while the cut
         stayed behind (guidance flies the next leg's piece too, and a projection can hold in a
@@ -316,6 +358,7 @@ class MissionProgress:
         self.table = self.leg_tables[self.leg]
         self.static_ok = self.legs[self.leg].feasible
         self.head = ()
+        self.rejoining = False
         flags.update(("leg_advanced", "leg_resync"))
 
     def cut(self, pos: np.ndarray, ahead_m: float, flags: set[str]) -> None:
@@ -337,6 +380,7 @@ class MissionProgress:
             self.tail = self.legs[self.leg].curve
             self.table = self.leg_tables[self.leg]
             self.static_ok = self.legs[self.leg].feasible
+            self.rejoining = False
             flags.add("leg_advanced")
         if arc_cut > 1e-3:
             s_cut = self.table.param_at(arc_cut)
@@ -360,10 +404,18 @@ class MissionProgress:
 
     def path(self) -> tuple[NurbsCurve, ...]:
         """The path for guidance: committed pieces, the current curve, the next leg, and the
-        straight run-out past the last waypoint once the next leg is the last."""
+        straight run-out past the last waypoint once the next leg is the last. After a
+        :meth:`rejoin`, until the cut reaches the current leg's goal, a straight on past that
+        goal along its yaw takes the next leg's place (the run-out's at the last waypoint):
+        an aircraft off its path is taken by guidance to the closest part of it, and the
+        next leg's would take it past a waypoint it never reached."""
         pieces = list(self.head)
         if self.tail is not None:
             pieces.append(self.tail)
+        if self.rejoining:
+            last = self.leg + 1 >= len(self.legs) and self.runout is not None
+            pieces.append(self.runout if last else self._past_goal)
+            return tuple(pieces)
         if self.leg + 1 < len(self.legs):
             pieces.append(self.legs[self.leg + 1].curve)
         if self.leg + 2 >= len(self.legs) and self.runout is not None:

@@ -181,8 +181,12 @@ def run_closed_loop(
     avoidance: ApAvoidance | None = None,
     latency_clock: Callable[[], float] | None = None,
     sensor: object | None = None,
+    start_pose: tuple[float, float, float] | None = None,
 ) -> ClosedLoopResult:
     """Fly the mission from waypoint 0 (on its yaw) until complete or ``duration_s``.
+
+    ``start_pose``: (north_m, east_m, course_rad) where the aircraft is at t = 0 instead (a
+    planner built from somewhere else: a takeover or a restart from a stale pose).
 
     ``trace``: if a list is given, every PlanResult is appended to it (diagnostics).
     ``header``: the truth-log header to score under (default: :func:`truth_header` of this
@@ -220,8 +224,9 @@ def run_closed_loop(
     dp = DubinsParams(lim.airspeed_m_s, lim.kappa_max_per_m)
     mission_down = -float(altitude_m)
     own_down = mission_down
-    yaw0 = planner.legs[0].yaw_start_rad
-    state = DubinsState(waypoints[0].north_m, waypoints[0].east_m, yaw0, 0.0)
+    if start_pose is None:
+        start_pose = (waypoints[0].north_m, waypoints[0].east_m, planner.legs[0].yaw_start_rad)
+    state = DubinsState(*(float(x) for x in start_pose), 0.0)
     every = max(1, int(round(config.replan_period_s / dt_s)))
     avoid_every = max(1, int(round(UPDATE_PERIOD_S / dt_s)))
     n_steps = int(round(duration_s / dt_s))

@@ -129,3 +129,50 @@ def test_the_leg_catches_up_when_the_aircraft_reached_the_next_legs_end():
     p.update_reached(np.array([1000.0, 790.0]), flags)  # leg 1's goal, still on leg 0
     assert p.leg == 2 and p.next_waypoint == 3 and {"leg_resync", "leg_advanced"} <= flags
     assert p.tail is legs[2].curve and p.head == () and p.path() == (legs[2].curve,)
+
+
+def test_off_path_is_the_distance_to_the_projection_and_behind_the_start_to_its_line():
+    p = _progress()
+    assert p.off_path_m(np.array([200.0, 30.0])) == pytest.approx(30.0)
+    # late on the line the curve starts along: where the curve expects it (the cut waits)
+    assert p.off_path_m(np.array([-300.0, 0.0])) == pytest.approx(0.0, abs=1e-9)
+    assert p.off_path_m(np.array([-300.0, 120.0])) == pytest.approx(120.0)
+    # beyond the projection window (250 m) it is far from the point it projects onto
+    assert p.off_path_m(np.array([900.0, 0.0])) == pytest.approx(650.0, abs=5.0)
+
+
+def test_rejoin_flies_from_the_aircraft_to_the_next_waypoint_not_reached_and_ends_there():
+    """The aircraft is on leg 1's line 300 m past waypoint 1 it never reached (guidance took
+    it there): the current curve becomes a fresh one from it, on its course, to waypoint 1,
+    and guidance's path ends at waypoint 1 until the cut gets there."""
+    p = _progress(_line((1000, 800), (1000, 1100), n=4))
+    flags: set[str] = set()
+    pos = np.array([1000.0, 300.0])
+    p.rejoin(pos, np.pi / 2, 100.0, flags)
+    assert flags == {"rejoined"} and p.leg == 0 and p.next_waypoint == 1 and p.head == ()
+    assert np.allclose(p.tail.evaluate(0.0)[:2], pos) and np.allclose(
+        p.tail.evaluate(1.0)[:2], [1000, 0]
+    )
+    d0 = p.tail.derivative(0.0)[:2]
+    assert np.arctan2(d0[1], d0[0]) == pytest.approx(np.pi / 2)  # on the aircraft's course
+    assert not p.static_ok  # the searches shape it next
+    path = p.path()  # not the next leg (the aircraft is on it): straight on past waypoint 1
+    assert len(path) == 2 and path[0] is p.tail and path[1] is not p.legs[1].curve
+    assert np.allclose(path[1].evaluate(0.0)[:2], [1000, 0])
+    assert np.allclose(path[1].evaluate(1.0)[:2], [1200, 0])  # on its yaw, two turn radii
+    assert p.off_path_m(pos) == pytest.approx(0.0, abs=1e-6)
+    # flown to waypoint 1, the cut moves on to leg 1 and the path has the next leg again
+    along = CurveTable.of_curve(p.tail)
+    for arc in np.arange(0.0, along.length_m + 10.0, 10.0):
+        at = np.array([np.interp(arc, along.arc_m, along.points_m[:, i]) for i in range(2)])
+        p.update_reached(at, flags)
+        p.cut(at, 2.3, flags)
+        assert p.off_path_m(at) < 1.0 or p.leg == 1
+    assert p.leg == 1 and p.next_waypoint == 2 and not p.rejoining
+    assert p.path()[-1] is p.runout and "leg_advanced" in flags
+    # a rejoin after a waypoint reached behind the cut aims at the one after it
+    q = _progress()
+    q.update_reached(np.array([1000.0, 0.0]), set())
+    assert q.leg == 0 and q.next_waypoint == 2
+    q.rejoin(np.array([1200.0, 400.0]), np.pi, 100.0, set())
+    assert q.leg == 1 and np.allclose(q.tail.evaluate(1.0)[:2], [1000, 800])

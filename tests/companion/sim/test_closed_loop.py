@@ -94,3 +94,25 @@ def test_closed_loop_is_deterministic_and_accepts_plain_intruder_lists():
     b = run_closed_loop(e.waypoints, intr, (), duration_s=30.0, seed=3)
     assert np.array_equal(a.own_m, b.own_m)
     assert a.replans == 301 and set(a.intruders_m) == {1}
+
+
+@pytest.mark.parametrize(
+    "start",
+    [(1000.0, 300.0, np.pi / 2), (700.0, 250.0, np.pi / 2), (400.0, -250.0, -np.pi / 2)],
+    ids=["on-leg-1-past-wp1", "beside-leg-1", "beside-leg-0-heading-away"],
+)
+def test_an_aircraft_elsewhere_than_its_planner_thinks_rejoins_and_reaches_every_waypoint(start):
+    """The planner was built from waypoint 0 but the aircraft is somewhere else when its
+    path takes effect (a restarted companion whose start pose was stale by then). Before the
+    rejoin, guidance took the first two of these along leg 1 past waypoint 1 -- never within
+    its acceptance radius -- while the planner's cut held on leg 0: the mission never
+    completed. Now the planner flies it from where it is to waypoint 1, then on."""
+    from companion.planning.initial_path import Waypoint
+
+    wps = [Waypoint(0, 0, 0.0), Waypoint(1000, 0, None), Waypoint(1000, 1000, None)]
+    trace = []
+    r = run_closed_loop(wps, (), (), duration_s=400.0, start_pose=start, trace=trace)
+    assert r.mission_complete and all(r.waypoint_reached), r.waypoint_miss_m
+    assert "rejoined" in trace[0].flags
+    assert sum("rejoined" in x.flags for x in trace) <= 3  # no thrashing
+    assert r.max_flown_curvature_per_m <= 1.05 * LIM.kappa_max_per_m
