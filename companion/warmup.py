@@ -9,7 +9,8 @@ first replan inside a flight would stall the setpoint stream. ``swerve fly`` cal
 :func:`warm_kernels` before it connects and the set-up (``make``) once after installing; with
 the cache in place it takes a fraction of a second. It flies a short kinematic encounter that
 exercises the planner's paths (offline legs with a zone to go round, traffic in view, a
-conflict to solve, guidance) and asks the direction bands for a way out directly, with the
+conflict to solve, guidance), a second one without zones from off the planned path (the
+rejoin, a short curve refined) and asks the direction bands for a way out directly, with the
 argument types the flight code uses, so that no kernel is compiled later for another
 signature. ``python -m companion.warmup`` runs it and says how long it took.
 """
@@ -56,6 +57,16 @@ def warm_kernels() -> float:
     )
     lim = PlanningLimits()
     run_closed_loop(wps, intruders, zones, PlannerConfig(lim, offline_evals=400), duration_s=12.0)
+    # no zones (the zone terms are then a shared read-only array), traffic in view, and an
+    # aircraft off its planner's path: the rejoin's fresh curve, refined before its search
+    run_closed_loop(
+        wps[:2],
+        intruders[:1],
+        (),
+        PlannerConfig(lim, offline_evals=400),
+        duration_s=6.0,
+        start_pose=(700.0, 300.0, np.pi / 2),
+    )
     intr = Intruders(
         np.array([[300.0, 0.0], [250.0, 120.0]]),
         np.array([[-20.0, 0.0], [0.0, -20.0]]),

@@ -531,7 +531,10 @@ class LshadeCopSolver:
     ) -> None:
         self._fun = fun
         self.bounds = _check_bounds(bounds)
-        self.lo, self.hi = self.bounds[:, 0], self.bounds[:, 1]
+        # contiguous copies: a column of the bounds is a strided view except for one
+        # variable, and the compiled trials would need a second signature for that case
+        self.lo = np.ascontiguousarray(self.bounds[:, 0])
+        self.hi = np.ascontiguousarray(self.bounds[:, 1])
         dim = self.bounds.shape[0]
         if not isinstance(pop_min, int | np.integer) or pop_min < 4:
             raise ValueError(f"pop_min: expected an int >= 4, got {pop_min!r}")
