@@ -21,6 +21,18 @@ One step (the paper's deliberative loop), each part in its own module:
    optimisation with its first three control points fixed (position, tangent and curvature
    continuous at the cut);
 2. traffic: the intruders in view, predicted to the cut time;
+2b. span (``span``, on by default): when the current curve is a leg's last airspeed x
+   horizon_s or less, there is a next leg, the current curve passes the traffic check and
+   the two as one curve (:meth:`~companion.planning.progress.MissionProgress.span`) do not,
+   the current curve becomes that one -- to the next leg's goal, through the waypoint on its
+   yaw, whose control point and the two either side of it stay fixed in every search
+   (``_free_idx``), the fresh path and the bands' curve built to the waypoint and continued
+   by the next leg ("spanned"). Otherwise a conflict just past a waypoint is on the next
+   leg, which no search of the current one can change, and the searches near the waypoint
+   have only the last few hundred metres before it to work with. (A conflict before the
+   waypoint too is left to the leg's own problem: through the waypoint on its yaw, with the
+   points about it fixed, the spanned problem has less freedom there than the next leg's
+   from its cut, and spanning such steps lost separation that the leg's problem kept.);
 3. fast path: no intruder in view and no zone near a curve known to hold -> keep it; a curve
    whose zones and curvature were checked when accepted is re-checked against traffic only;
 4. acceptance (:func:`~companion.planning.acceptance.decide`): validate the previous curve,
@@ -46,6 +58,14 @@ One step (the paper's deliberative loop), each part in its own module:
    search around the previous or fresh curve always runs first, so the rescue never changes
    a step that search solves (as a replacement for that search it ended steps infeasible the
    search alone would have solved). Measured on the default campaign model: see the README.
+6. separation first (``separation_first``, on by default; VO on only): the VO constraint
+   asks for more than separation -- its radius has a margin, and it extrapolates each
+   sample's velocity in a straight line -- so the summed violation that ranks infeasible
+   curves is a proxy: a best effort can violate less and still fly closer. When a step ends
+   infeasible and the curve it would fly, flown at airspeed against the intruders at
+   constant velocity, comes within the safe radius inside the bands' look-ahead, the
+   candidate that keeps the most separation (the previous curve, the bands' curve; none
+   that enters a zone) is flown instead when it keeps more ("separation_first").
 
 The path handed to guidance ends with a straight run-out of ``runout_m`` along the last
 waypoint's yaw (never optimised, not part of the mission), so that the vector field's open-end
@@ -80,8 +100,8 @@ from companion.planning.initial_path import LegPlan, Waypoint, direct_from_cut, 
 from companion.planning.lshade import LshadeResult, lshade_cop
 from companion.planning.nurbs import NurbsCurve
 from companion.planning.problem import CurveProblem, Intruders, PlanningLimits
-from companion.planning.progress import CurveTable, MissionProgress
-from companion.planning.traffic import intruders_at_cut, traffic_ok
+from companion.planning.progress import CurveTable, MissionProgress, join_index
+from companion.planning.traffic import intruders_at_cut, predicted_separation, traffic_ok
 from companion.state import Track, VehicleState
 from mission.zones import ZoneSet
 
@@ -117,6 +137,9 @@ class PlannerConfig:
     band_lookahead_s: float = 30.0
     clear_improve_every: int = 4  # improvement steps while the direct path is clear: every
     # n-th searches (acceptance rule 2b on the others; 1: all, as before)
+    span: bool = True  # near a waypoint with a conflict past it, plan through it (step 2b)
+    separation_first: bool = True  # a step still infeasible whose curve would lose
+    # separation flies the candidate that keeps the most (step 6)
 
 
 @dataclass(frozen=True)
@@ -181,15 +204,32 @@ class Planner:
         self._infeasible_steps = 0  # alternates the search base on infeasible steps
 
     def problem(self, curve: NurbsCurve, intruders: Intruders) -> CurveProblem:
-        """The optimisation problem around ``curve`` (from the cut point to the leg's goal)."""
+        """The optimisation problem around ``curve`` (from the cut point to the leg's goal).
+        A spanned curve (:meth:`MissionProgress.span`) keeps the waypoint it passes through
+        and the two control points either side of it fixed (so it is flown through on its
+        yaw, straight there); of ``max_free`` free points half come before it, the rest
+        after."""
         return CurveProblem(
             curve,
             self.limits,
+            free_idx=self._free_idx(curve),
             goal_pose=self.progress.goal_pose,
             zones=self.zones,
             intruders=intruders,
             max_free=self.config.max_free,
         )
+
+    def _free_idx(self, curve: NurbsCurve) -> np.ndarray | None:
+        """The free control points of a spanned curve (:meth:`problem`); None otherwise (the
+        first ``max_free`` after the three the cut fixes)."""
+        j = join_index(curve) if self.progress.via is not None else None
+        if j is None:
+            return None
+        n, k = curve.n_ctrl, self.config.max_free
+        before = [i for i in range(3, min(j - 2, n - 3))]
+        after = [i for i in range(max(j + 3, 3), n - 3)]
+        take = min(len(before), max((k + 1) // 2, k - len(after)))
+        return np.array(sorted(before[:take] + after[: k - take]), dtype=int)
 
     def initial_population(self, problem: CurveProblem) -> np.ndarray:
         """The warm-start population of a search around ``problem``'s Delta-chi = 0."""
@@ -255,8 +295,11 @@ class Planner:
         tan = cp[1] - cp[0]
         psi0 = float(np.arctan2(tan[1], tan[0]))
         track, hold, _ = resolution(cp[0], psi0, intr, self.limits, self.config.band_lookahead_s)
-        goal, yaw = self.progress.goal_pose
+        prog = self.progress
+        goal, yaw = prog.goal_pose if prog.via is None else prog.via_pose
         curve = band_curve(tail, track, hold, goal, yaw, self.limits, intr)
+        if prog.via is not None:
+            curve = prog.through_via(curve)
         if curve is None:
             return None
         problems["band"] = self.problem(curve, intr)
@@ -286,6 +329,37 @@ class Planner:
             return replace(d2, base="band", flags=d2.flags | {"band_base"}), found, None
         return d, res, None
 
+    def _separation_first(self, d, res, problems: dict, intr: Intruders) -> str | None:
+        """Step 6: the curve a step that ends infeasible would fly (the best effort, or the
+        previous curve kept), if flown at airspeed against the intruders at constant
+        velocity, comes closer than the safe radius within the bands' look-ahead: of the
+        other candidates out of any zone (the previous curve, the bands' curve), the name
+        of the one that keeps the most separation when that is more; else None."""
+        lim, ahead = self.limits, self.config.band_lookahead_s
+        v, r_safe = lim.airspeed_m_s, lim.safe_radius_m
+        if d.action is Action.BEST_EFFORT:
+            chosen = CurveTable.of_curve(problems[d.base].curve(res.x))
+        else:
+            chosen = self.progress.table
+        sep = predicted_separation(chosen, intr, v, ahead)
+        if sep >= r_safe:
+            return None
+        options = []
+        if d.action is Action.BEST_EFFORT:
+            options.append(("previous", problems["previous"], self.progress.table))
+        if "band" in problems:
+            band = problems["band"]
+            options.append(("band", band, CurveTable.of_curve(band.base)))
+        best, most = None, sep
+        for name, problem, table in options:
+            _, g = problem.evaluate(problem.x0[None, :])
+            if g[0, 1] > 0.0:  # a zone: never traded for separation
+                continue
+            kept = predicted_separation(table, intr, v, ahead)
+            if kept > most:
+                best, most = name, kept
+        return best
+
     @staticmethod
     def _candidate(problem: CurveProblem, with_clusters: bool = False) -> Candidate:
         f, g = problem.evaluate(problem.x0[None, :])
@@ -313,6 +387,15 @@ class Planner:
         if prog.tail is None:
             return self._result(now, t0, flags, changed=True)
         intr = intruders_at_cut(tracks, pos, now, now + cfg.replan_period_s, lim, flags)
+        if (
+            cfg.span
+            and len(intr)
+            and prog.can_span(lim.airspeed_m_s * lim.horizon_s)
+            and traffic_ok(prog.table, intr, lim)[0]
+        ):  # clear up to the waypoint: is the conflict past it?
+            curve, table = prog.spanned(cfg.min_ctrl)
+            if not traffic_ok(table, intr, lim)[0]:
+                prog.span(curve, table, flags)
         seen = dict(intruders_in_view=len(intr))
         near_m = lim.safe_radius_m + lim.zone_margin_m + cfg.zone_near_m
         if len(intr) == 0 and prog.static_ok and not self.zones.near(prog.table.points_m, near_m):
@@ -335,8 +418,10 @@ class Planner:
         kept = dict(cost=previous.cost, violation=previous.violation, **seen)
         if previous_holds(previous, rules):
             return self._result(now, t0, flags | {"validated"}, **kept)
-        goal, yaw = prog.goal_pose
+        goal, yaw = prog.goal_pose if prog.via is None else prog.via_pose
         fresh_curve = direct_from_cut(prog.tail, goal, yaw, lim.min_turn_radius_m)
+        if prog.via is not None:
+            fresh_curve = prog.through_via(fresh_curve)
         fresh = None
         if fresh_curve is not None:
             problems["fresh"] = self.problem(fresh_curve, intr)
@@ -362,8 +447,24 @@ class Planner:
                 taken = dict(changed=True, accepted=True, cost=band.cost, **seen)
                 taken.update(optimised=res is not None, nfev=spent[0], nit=spent[1])
                 return self._result(now, t0, flags | {"band_resolution"}, **taken)
-        flags |= d.flags
         ran = {} if res is None else dict(optimised=True, nfev=spent[0], nit=spent[1])
+        pick = None
+        still = stuck and d.action not in (Action.ACCEPT, Action.REBASE)  # after the rescue
+        if still and cfg.separation_first and lim.use_vo and len(intr):
+            pick = self._separation_first(d, res, problems, intr)
+        if pick == "band":  # the bands' way out keeps more separation than the rest
+            band = problems["band"]
+            f, g = band.evaluate(band.x0[None, :])
+            self._accept(band, band.x0, bool(g[0, 0] <= 0 and g[0, 1] <= 0))
+            viol = float(np.maximum(g[0], 0.0).sum())
+            taken = dict(changed=True, accepted=True, feasible=False, **seen, **ran)
+            return self._result(
+                now, t0, flags | {"separation_first"}, cost=float(f[0]), violation=viol, **taken
+            )
+        if pick == "previous":
+            kept_flags = (d.flags - {"infeasible_best_effort"}) | {"infeasible_kept_previous"}
+            d = replace(d, action=Action.KEEP, flags=kept_flags | {"separation_first"})
+        flags |= d.flags
         taken = dict(changed=True, accepted=True, **seen, **ran)
         if d.action is Action.REBASE:
             self._accept(problems["fresh"], problems["fresh"].x0, True)

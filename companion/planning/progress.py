@@ -32,7 +32,7 @@ from companion.planning.kernels import np_clip_scalar
 from companion.planning.nurbs import NurbsCurve
 from companion.state import Waypoint
 
-__all__ = ["CurveTable", "MissionProgress"]
+__all__ = ["CurveTable", "MissionProgress", "joined", "join_index"]
 
 PROJECTION_WINDOW_M = 250.0
 
@@ -188,6 +188,39 @@ def _after_cut_kernel(s, points, tangents, s_cut, cp):
     return s_new, pts, tan, arc
 
 
+def joined(a: NurbsCurve, b: NurbsCurve) -> NurbsCurve:
+    """``a`` then ``b`` as one curve (``a`` ends where ``b`` starts, both clamped, of one
+    degree p): the control polygons share the join point, the knot vectors are scaled into
+    [0, t] and [t, 1] (t: ``a``'s share of the two control polygons' lengths) and meet in a
+    knot of multiplicity p, so the curve passes through the join point and each piece keeps
+    its shape; ``b``'s weights are scaled to meet ``a``'s there (the same rational curve)."""
+    p = a.degree
+    Pa = np.asarray(a.control_points, dtype=float)
+    Pb = np.asarray(b.control_points, dtype=float)
+    la = float(np.linalg.norm(np.diff(Pa[:, :2], axis=0), axis=1).sum())
+    lb = float(np.linalg.norm(np.diff(Pb[:, :2], axis=0), axis=1).sum())
+    t = la / max(la + lb, 1e-9)
+    U = np.concatenate([np.asarray(a.knots)[:-1] * t, t + np.asarray(b.knots)[p + 1 :] * (1 - t)])
+    U[-(p + 1) :] = 1.0
+    wb = np.asarray(b.weights, dtype=float) * (float(a.weights[-1]) / float(b.weights[0]))
+    P = np.vstack([Pa, Pb[1:, : Pa.shape[1]]])
+    return NurbsCurve(P, np.concatenate([a.weights, wb[1:]]), p, U)
+
+
+def join_index(curve: NurbsCurve) -> int | None:
+    """The control point a :func:`joined` curve passes through at its join (an interior knot
+    of multiplicity >= the degree), or None when it has no such knot."""
+    U = np.asarray(curve.knots)
+    p = curve.degree
+    inner = U[p + 1 : U.shape[0] - p - 1]
+    if inner.shape[0] < p:
+        return None
+    same = inner[p - 1 :] == inner[: inner.shape[0] - p + 1]
+    if not same.any():
+        return None
+    return int(np.argmax(same)) + p  # first of the p equal knots is U[k], k = p + 1 + i
+
+
 @dataclass(frozen=True)
 class CurveTable:
     """One curve sampled: parameters s (m,), points (m, 2), arc length (m,) from s = 0 and
@@ -272,6 +305,7 @@ class MissionProgress:
         self.static_ok = self.legs[0].feasible  # curvature and zones hold on the current curve
         self.rejoining = False  # since the last rejoin, until the leg's goal: see ``path``
         self._past_goal: NurbsCurve | None = None  # the straight on past it meanwhile
+        self.via: int | None = None  # the waypoint the current curve passes through (span)
         # per waypoint and leg, fixed for the mission: position (2,), goal direction (2,)
         self._wp_pos = [wp.position_m for wp in self.waypoints]
         self._goal_dir = [
@@ -294,6 +328,7 @@ class MissionProgress:
             passed = (
                 not near
                 and self.leg >= self.next_waypoint
+                and self.via != self.next_waypoint
                 and float(np.dot(d, self._goal_dir[self.next_waypoint - 1])) >= 0.0
             )
             if not (near or passed):
@@ -336,6 +371,9 @@ class MissionProgress:
         hold, so the next searches shape it ("rejoined"). Nothing behind it is kept, and
         until the cut reaches the leg's goal the path for guidance goes on straight past the
         goal on its yaw for two turn radii instead of along the next leg (``path``)."""
+        if self.via is not None:
+            self.leg = min(self.leg, self.next_waypoint - 1)
+            self.via = None
         self.leg = max(self.leg, self.next_waypoint - 1)
         goal, yaw = self.goal_pose
         self.tail = straight_leg(pos, course_rad, goal, yaw, min_turn_radius_m)
@@ -359,6 +397,7 @@ class MissionProgress:
         self.static_ok = self.legs[self.leg].feasible
         self.head = ()
         self.rejoining = False
+        self.via = None
         flags.update(("leg_advanced", "leg_resync"))
 
     def cut(self, pos: np.ndarray, ahead_m: float, flags: set[str]) -> None:
@@ -381,6 +420,7 @@ class MissionProgress:
             self.table = self.leg_tables[self.leg]
             self.static_ok = self.legs[self.leg].feasible
             self.rejoining = False
+            self.via = None
             flags.add("leg_advanced")
         if arc_cut > 1e-3:
             s_cut = self.table.param_at(arc_cut)
@@ -388,8 +428,54 @@ class MissionProgress:
                 piece, self.tail = self.tail.split(s_cut)
                 head.append(piece)
                 self.table = self.table.after_cut(s_cut, self.tail)
+                if self.via is not None and join_index(self.tail) is None:
+                    self.via = None  # the cut is past the waypoint: the next leg goes on
         if head:
             self.head = tuple(head)
+
+    def can_span(self, max_length_m: float) -> bool:
+        """Is the current curve a leg's last ``max_length_m`` or less, with a next leg to
+        :meth:`span` into?"""
+        return (
+            self.via is None
+            and not self.rejoining
+            and self.tail is not None
+            and self.leg + 1 < len(self.legs)
+            and self.next_waypoint == self.leg + 1
+            and self.table.length_m < max_length_m
+        )
+
+    def spanned(self, min_ctrl: int = 0) -> tuple[NurbsCurve, CurveTable]:
+        """The current curve (with knots inserted up to ``min_ctrl`` control points, so that
+        some are free before the join) and the next leg's as one (:func:`joined`), and its
+        table."""
+        tail = self.tail if self.tail.n_ctrl >= min_ctrl else refine(self.tail, min_ctrl)
+        curve = joined(tail, self.legs[self.leg + 1].curve)
+        return curve, CurveTable.of_curve(curve)
+
+    def span(self, curve: NurbsCurve, table: CurveTable, flags: set[str]) -> None:
+        """Plan on through the next waypoint: the current curve becomes :meth:`spanned`'s,
+        to the goal of the leg after, passing through the waypoint (``via``) on its yaw.
+        Near a waypoint the problem from the cut to it is short, and a conflict just past
+        it is on the next leg, which no search of this one can change; the spanned curve
+        puts both in one problem (the planner keeps the points at the join fixed, so the
+        waypoint is still flown through on its yaw). Until the cut passes the join the
+        waypoint counts only when it is reached within its acceptance radius ("spanned")."""
+        self.via = self.leg + 1
+        self.leg += 1
+        self.tail, self.table = curve, table
+        self.static_ok = self.static_ok and self.legs[self.leg].feasible
+        flags.add("spanned")
+
+    @property
+    def via_pose(self) -> tuple[np.ndarray, float]:
+        """The waypoint a spanned curve passes through: position (2,), yaw (rad)."""
+        return self.waypoints[self.via].position_m, self.legs[self.via - 1].yaw_goal_rad
+
+    def through_via(self, curve: NurbsCurve | None) -> NurbsCurve | None:
+        """A curve from the cut to the :attr:`via_pose`, continued by the current leg's
+        offline curve (None stays None)."""
+        return None if curve is None else joined(curve, self.legs[self.leg].curve)
 
     def refine(self, min_ctrl: int, min_length_m: float) -> None:
         """Give a short current curve more control points (same geometry: the table holds)."""

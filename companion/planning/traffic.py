@@ -229,3 +229,26 @@ def traffic_ok(table: CurveTable, intr: Intruders, lim: PlanningLimits) -> tuple
     )
     viol = float(np.maximum(v, 0.0).sum())
     return viol == 0.0, viol
+
+
+def predicted_separation(
+    table: CurveTable, intr: Intruders, airspeed_m_s: float, lookahead_s: float, dt_s: float = 0.25
+) -> float:
+    """The smallest horizontal distance (m) between the ownship flying the curve sampled in
+    ``table`` at airspeed from its start (straight on along its end tangent past its end)
+    and the intruders at constant velocity, over ``lookahead_s``: the separation the curve
+    would actually keep, where the VO constraint's margin and straight-line extrapolation
+    only bound it. +inf without intruders."""
+    if len(intr) == 0:
+        return math.inf
+    t = np.arange(0.0, lookahead_s + 1e-9, dt_s)
+    along = t * airspeed_m_s
+    arc, pts = table.arc_m, table.points_m
+    own = np.column_stack([np.interp(along, arc, pts[:, 0]), np.interp(along, arc, pts[:, 1])])
+    past = along > arc[-1]
+    if past.any():
+        end = pts[-1] - pts[-2] if pts.shape[0] > 1 else np.zeros(2)
+        end = end / max(float(np.hypot(end[0], end[1])), 1e-9)
+        own[past] = pts[-1] + (along[past] - arc[-1])[:, None] * end[None, :]
+    q = intr.pos_m[None, :, :] + t[:, None, None] * intr.vel_m_s[None, :, :]
+    return float(np.min(np.hypot(own[:, None, 0] - q[..., 0], own[:, None, 1] - q[..., 1])))

@@ -167,7 +167,8 @@ def test_direction_bands_rescue_a_search_with_no_way_out():
 
 def test_infeasible_keeps_previous_curve_and_flags_it():
     # an intruder 130 m ahead closing at 48 m/s: nothing within the turn radius escapes VO^tau
-    cfg = dict(best_effort=False)
+    # (the paper's rule: no best effort, and no separation-first choice of another curve)
+    cfg = dict(best_effort=False, separation_first=False)
     p = _planner(**cfg)
     r0 = p.step(_state(0.0, 0.0), [], 0.0)
     before = r0.current

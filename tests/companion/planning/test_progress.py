@@ -7,7 +7,7 @@ import pytest
 
 from companion.planning.initial_path import LegPlan
 from companion.planning.nurbs import NurbsCurve
-from companion.planning.progress import CurveTable, MissionProgress
+from companion.planning.progress import CurveTable, MissionProgress, join_index, joined
 from companion.state import Waypoint
 
 
@@ -176,3 +176,60 @@ def test_rejoin_flies_from_the_aircraft_to_the_next_waypoint_not_reached_and_end
     assert q.leg == 0 and q.next_waypoint == 2
     q.rejoin(np.array([1200.0, 400.0]), np.pi, 100.0, set())
     assert q.leg == 1 and np.allclose(q.tail.evaluate(1.0)[:2], [1000, 800])
+
+
+def test_joined_is_both_curves_end_to_end_through_the_join_point():
+    a = NurbsCurve(np.array([[0, 0], [100, 10], [300, -20], [500, 0], [700, 0]], float),
+                   np.array([1.0, 2.0, 0.5, 1.0, 3.0]), 3)  # fmt: skip
+    b = _line((700, 0), (700, 900), n=6)
+    c = joined(a, b)
+    j = join_index(c)
+    assert j == a.n_ctrl - 1 and join_index(a) is None and join_index(b) is None
+    assert np.allclose(c.control_points[j], [700, 0])
+    s = np.linspace(0.0, 1.0, 201)
+    t = float(c.knots[j + 1])  # the join's parameter
+    pa = a.evaluate(s)[:, :2]
+    pb = b.evaluate(s)[:, :2]
+    assert np.allclose(c.evaluate(s * t)[:, :2], pa, atol=1e-8)  # each piece keeps its shape
+    assert np.allclose(c.evaluate(t + s * (1 - t))[:, :2], pb, atol=1e-8)
+    head, tail = c.split(0.5 * t)  # a cut before the join keeps it; one past it does not
+    assert join_index(tail) is not None and join_index(c.split(t + 0.1 * (1 - t))[1]) is None
+
+
+def test_span_plans_through_the_next_waypoint_and_the_cut_past_it_goes_on():
+    """Near waypoint 1 the current curve and leg 1's become one curve to waypoint 2, through
+    waypoint 1 on its yaw; it counts only when reached, and once the cut is past it the
+    progress is on leg 1 as if it had got there by the leg's end."""
+    p = _progress()
+    flags: set[str] = set()
+    for north in range(0, 701, 100):
+        p.cut(np.array([float(north), 0.0]), 2.3, flags)
+    assert p.can_span(460.0) and not p.can_span(200.0)
+    curve, table = p.spanned()
+    p.span(curve, table, flags)
+    assert "spanned" in flags and p.via == 1 and p.leg == 1 and p.next_waypoint == 1
+    assert not p.can_span(460.0)
+    assert np.allclose(p.tail.evaluate(1.0)[:2], [1000, 800])
+    pos, yaw = p.via_pose
+    assert np.allclose(pos, [1000, 0]) and yaw == 0.0
+    assert np.allclose(p.tail.control_points[join_index(p.tail)][:2], [1000, 0])
+    assert p.goal_pose[1] == np.pi / 2
+    # abeam of waypoint 1 but 80 m wide (radius 50): not reached while the cut is before it
+    p.update_reached(np.array([1010.0, -80.0]), flags)
+    assert p.next_waypoint == 1
+    along = p.table
+    for arc in np.arange(0.0, 400.0, 10.0):
+        at = np.array([np.interp(arc, along.arc_m, along.points_m[:, i]) for i in range(2)])
+        p.update_reached(at, flags)
+        p.cut(at, 2.3, flags)
+    assert p.next_waypoint == 2 and p.via is None and p.leg == 1
+    assert join_index(p.tail) is None and "leg_advanced" not in flags
+
+
+def test_a_rejoin_while_spanned_aims_at_the_waypoint_passed_through():
+    p = _progress()
+    for north in range(0, 701, 100):
+        p.cut(np.array([float(north), 0.0]), 2.3, set())
+    p.span(*p.spanned(), set())
+    p.rejoin(np.array([800.0, 300.0]), 0.0, 100.0, set())
+    assert p.via is None and p.leg == 0 and np.allclose(p.tail.evaluate(1.0)[:2], [1000, 0])

@@ -9,7 +9,7 @@ import pytest
 
 from companion.planning.problem import Intruders, PlanningLimits
 from companion.planning.progress import CurveTable
-from companion.planning.traffic import intruders_at_cut, traffic_ok
+from companion.planning.traffic import intruders_at_cut, predicted_separation, traffic_ok
 from companion.state import Track
 
 LIM = PlanningLimits()
@@ -56,3 +56,19 @@ def test_traffic_ok_on_a_table():
     assert not ok and viol > 0
     aside = Intruders(np.array([[900.0, 900.0]]), np.array([[0.0, 25.0]]), np.array([60.0]))
     assert traffic_ok(tab, aside, LIM) == (True, 0.0)
+
+
+def test_predicted_separation_flies_the_curve_at_airspeed_and_straight_on_past_its_end():
+    from companion.planning.nurbs import NurbsCurve
+
+    line = NurbsCurve(np.linspace([0.0, 0.0], [230.0, 0.0], 5), np.ones(5), 3)
+    table = CurveTable.of_curve(line)
+    # head-on along north, 30 m to the east: closest at t = 1000 / (23 + 27) = 20 s, which is
+    # 460 m along, past the curve's 230 m end (straight on from there)
+    intr = Intruders(np.array([[1000.0, 30.0]]), np.array([[-27.0, 0.0]]), np.array([75.0]))
+    assert predicted_separation(table, intr, 23.0, 30.0) == pytest.approx(30.0, abs=1e-6)
+    # a look-ahead that ends before the closest approach: the distance at its end
+    assert predicted_separation(table, intr, 23.0, 10.0) == pytest.approx(
+        np.hypot(1000.0 - 500.0, 30.0), abs=1e-6
+    )
+    assert predicted_separation(table, Intruders.empty(), 23.0, 30.0) == np.inf
