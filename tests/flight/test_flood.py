@@ -116,7 +116,10 @@ def test_a_flood_of_adsb_is_capped_counted_and_the_flight_goes_on(tmp_path):
             assert wait_for(lambda: (sim_time_s(f.truth) or 0.0) > 40.0, 120)
             t_from = sim_time_s(f.truth)
             flooder.start()
-            assert wait_for(lambda: (sim_time_s(f.truth) or 0.0) > 75.0, 60)
+            # under the flood the 2-core machine's three busy processes (this one sending, the
+            # companion decoding, the SITL) share the CPU: the SITL has run at 0.3x real time
+            # here, so the wall time allowed is for that, not for the 4x asked
+            assert wait_for(lambda: (sim_time_s(f.truth) or 0.0) > 75.0, 180)
             flooder.stop.set()
             flooder.join(5)
             t_to = sim_time_s(f.truth)
