@@ -4,11 +4,12 @@ The files in ``regression/`` are the campaign's own encounter files (``swerve ca
 --model tests/campaign/tiny_model.yaml --count 50 --seed 11``; ``swerve campaign report``
 ranks them), flown with the campaign's planner seed for their (seed, index). Those in
 :data:`PASSING` must keep every separation (all ten since 2026-12-24); any others still lose
-separation and are expected failures. Not strict ones: a closed loop's outcome on a borderline encounter hangs on the last
-bits of the floating point, which differ between machines' numerical libraries (encounter 25
-lost separation on the machines of 2026-12-16, CI's included, and kept it on the one of
-2026-12-18), so an XPASS is shown for attention, not failed. Each flight must still keep out of the
-zones: that part is asserted whatever the separation.
+separation and are expected failures. Not strict ones: a closed loop's outcome on a
+borderline encounter hangs on the last bits of the floating point, which differ between
+machines' numerical libraries (encounter 25 lost separation on the machines of 2026-12-16,
+CI's included, and kept it on the one of 2026-12-18), so an XPASS is shown for attention, not
+failed. Each flight must still keep out of the zones: that part is asserted whatever the
+separation.
 """
 
 from __future__ import annotations
