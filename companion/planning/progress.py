@@ -371,10 +371,10 @@ class MissionProgress:
         hold, so the next searches shape it ("rejoined"). Nothing behind it is kept, and
         until the cut reaches the leg's goal the path for guidance goes on straight past the
         goal on its yaw for two turn radii instead of along the next leg (``path``)."""
-        if self.via is not None:
-            self.leg = min(self.leg, self.next_waypoint - 1)
-            self.via = None
-        self.leg = max(self.leg, self.next_waypoint - 1)
+        if self.via is None:
+            self.leg = max(self.leg, self.next_waypoint - 1)
+        else:  # spanned: back to the leg whose goal is the waypoint not yet reached
+            self.leg, self.via = self.next_waypoint - 1, None
         goal, yaw = self.goal_pose
         self.tail = straight_leg(pos, course_rad, goal, yaw, min_turn_radius_m)
         along = np.linspace(0.0, 2.0 * min_turn_radius_m, 4)[:, None]

@@ -443,6 +443,21 @@ def run_closed_loop(
     )
 
 
+def scenario_limits(scenario: object, *, use_vo: bool = True):
+    """The :class:`~companion.planning.problem.PlanningLimits` a scenario's aircraft and
+    sensing range give (what :func:`run_scenario` plans with)."""
+    from companion.planning.problem import PlanningLimits
+
+    ac = scenario.aircraft
+    return PlanningLimits(
+        airspeed_m_s=float(ac.airspeed_m_s),
+        min_turn_radius_m=float(ac.min_turn_radius_m),
+        safe_radius_m=float(ac.safe_radius_m),
+        view_range_m=float(getattr(getattr(scenario, "sensing", None), "range_m", 1500.0)),
+        use_vo=use_vo,
+    )
+
+
 def run_scenario(scenario: object, *, arm: str = "swerve", seed: int = 0, **kw) -> ClosedLoopResult:
     """Fly ``scenario`` (a ``mission.scenario.Scenario``) with one arm of a campaign, scored
     under the truth-log header the SITL writes for it (``header_from_scenario``).
@@ -473,7 +488,6 @@ def run_scenario(scenario: object, *, arm: str = "swerve", seed: int = 0, **kw) 
     for constant-velocity traffic a perfect report predicted by the tracker is the truth);
     ``"model"`` always applies it, ``"truth"`` never. The ap-avoidance model hears the truth
     within range."""
-    from companion.planning.problem import PlanningLimits
 
     use_vo = kw.pop("use_vo", None)
     if use_vo is not None and arm == "swerve":
@@ -485,14 +499,7 @@ def run_scenario(scenario: object, *, arm: str = "swerve", seed: int = 0, **kw) 
     if sensing not in ("auto", "model", "truth"):
         raise ValueError(f"run_scenario: sensing must be auto, model or truth, not {sensing!r}")
     kw.setdefault("latency_clock", time.perf_counter)
-    ac = scenario.aircraft
-    limits = PlanningLimits(
-        airspeed_m_s=float(ac.airspeed_m_s),
-        min_turn_radius_m=float(ac.min_turn_radius_m),
-        safe_radius_m=float(ac.safe_radius_m),
-        view_range_m=float(getattr(getattr(scenario, "sensing", None), "range_m", 1500.0)),
-        use_vo=arm != "no-vo",
-    )
+    limits = scenario_limits(scenario, use_vo=arm != "no-vo")
     wps = [
         Waypoint(
             w.north_m,

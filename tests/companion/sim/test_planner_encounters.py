@@ -24,8 +24,7 @@ import pytest
 
 from companion.campaign.runner import run_seed
 from companion.planning.planner import PlannerConfig
-from companion.planning.problem import PlanningLimits
-from companion.sim.kinematic import run_scenario
+from companion.sim.kinematic import run_scenario, scenario_limits
 from mission.scenario import load_scenario
 
 HERE = Path(__file__).with_name("encounters")
@@ -33,14 +32,7 @@ HERE = Path(__file__).with_name("encounters")
 
 def _fly(index: int, **changes):
     sc = load_scenario(HERE / f"default-s0-{index:06d}.yaml")
-    ac = sc.aircraft
-    limits = PlanningLimits(
-        airspeed_m_s=float(ac.airspeed_m_s),
-        min_turn_radius_m=float(ac.min_turn_radius_m),
-        safe_radius_m=float(ac.safe_radius_m),
-        view_range_m=float(sc.sensing.range_m),
-    )
-    config = replace(PlannerConfig(limits=limits), **changes)
+    config = replace(PlannerConfig(limits=scenario_limits(sc)), **changes)
     return run_scenario(sc, arm="swerve", seed=run_seed(0, index), config=config)
 
 
