@@ -261,6 +261,7 @@ def plan_leg(
         dp_weight=0.0,
         dp_bound_m=max(chord, 500.0),
         zone_margin_m=limits.zone_margin_m + 5.0,
+        zone_min_clearance_m=None,  # the offline path keeps all of it: no buffer to use
         kappa_plan_fraction=0.97 * limits.kappa_plan_fraction,
         # no traffic offline, so nothing to rank zones before: weighting them only moved the
         # search to other optima (crowded's leg 1 went round a zone the other way, away from

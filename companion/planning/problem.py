@@ -16,16 +16,23 @@ Decision vector (the paper's Delta-chi = [dP, dw, lambda1, lambda2]), D = 3 k + 
     a clamped curve, so position, tangent and curvature at the cut are preserved exactly;
   - lambda2 (m), the goal handle: P[n-3] = G - lambda2 d, P[n-2] = G - (2/3) lambda2 d.
 
-Cost: f = L + dp_weight * ||dP||_F. L is the polyline length through the samples (m); the
-variation norm is in metres too; dp_weight (default 0.1) damps gratuitous changes and still
-lets the path drift back to the shortest one once a conflict is gone (a 10 m change must buy
-1 m of length).
+Cost: f = L + dp_weight * ||dP||_F + zone_buffer_weight * b. L is the polyline length through
+the samples (m); the variation norm is in metres too; dp_weight (default 0.1) damps gratuitous
+changes and still lets the path drift back to the shortest one once a conflict is gone (a 10 m
+change must buy 1 m of length). b (m) is how far the curve comes into a zone's buffer: the
+band between the clearance a curve should keep (safe radius + zone margin, 60 m by default)
+and the one it must keep (``zone_min_clearance_m``, 25 m), at its deepest sample. The buffer is
+a cost, not a constraint: a curve that keeps clear of traffic only by using it is feasible, and
+beats every infeasible one, while any curve that is feasible without it costs less when it is
+shorter than 10 m of length per metre of buffer (``zone_buffer_weight``). So the search gives
+up the buffer before it gives up traffic separation, and the zone itself before neither.
 
 Constraints (g <= 0 feasible), each aggregated over samples as the sum of the positive
 violations when any sample violates, else the largest (negative) margin:
   g0 curvature: 100 (kappa / kappa_plan - 1) at every sample of the whole curve, kappa_plan =
      kappa_plan_fraction / min_turn_radius (the rest of the turn rate is left to the guidance);
-  g1 no-fly: (safe_radius + zone_margin) - signed distance, at every sample; a positive
+  g1 no-fly: zone_min_clearance_m (25 m; None: safe_radius + zone_margin, no buffer) -
+     signed distance, at every sample; a positive
      aggregate is multiplied by ``zone_weight`` (default 1000), so that wherever every
      candidate violates something (best effort) the search and the acceptance give up traffic
      separation before zone clearance: a zone is a hard limit, a conflict that cannot be
@@ -119,6 +126,8 @@ class PlanningLimits:
     length_cap_factor: float = 1.5
     length_cap_weight: float = 0.1
     zone_weight: float = 1000.0  # g1 (zones) before g2 (traffic) in best effort
+    zone_min_clearance_m: float | None = 25.0  # g1's clearance; the rest of R_safe + zone
+    zone_buffer_weight: float = 10.0  # margin is the buffer, a cost (module docstring)
 
     def __post_init__(self) -> None:
         for name in ("airspeed_m_s", "min_turn_radius_m", "view_range_m", "horizon_s"):
@@ -134,6 +143,16 @@ class PlanningLimits:
         if not (np.isfinite(self.zone_weight) and self.zone_weight >= 1.0):
             raise ValueError(
                 f"PlanningLimits.zone_weight must be finite and >= 1, got {self.zone_weight!r}"
+            )
+        c = self.zone_min_clearance_m
+        if c is not None and not (np.isfinite(c) and c >= 0.0):
+            raise ValueError(
+                f"PlanningLimits.zone_min_clearance_m must be finite and >= 0 or None, got {c!r}"
+            )
+        if not (np.isfinite(self.zone_buffer_weight) and self.zone_buffer_weight >= 0.0):
+            raise ValueError(
+                "PlanningLimits.zone_buffer_weight must be finite and >= 0, "
+                f"got {self.zone_buffer_weight!r}"
             )
         if not self.length_cap_weight > 0.0:
             raise ValueError(
@@ -151,6 +170,18 @@ class PlanningLimits:
     @property
     def vo_radius_m(self) -> float:
         return self.safe_radius_m + self.vo_margin_m
+
+    @property
+    def zone_clearance_m(self) -> float:
+        """The clearance from a zone a curve should keep: safe radius + zone margin."""
+        return self.safe_radius_m + self.zone_margin_m
+
+    @property
+    def zone_hard_clearance_m(self) -> float:
+        """The clearance it must keep (g1): ``zone_min_clearance_m``, at most the above."""
+        if self.zone_min_clearance_m is None:
+            return self.zone_clearance_m
+        return min(float(self.zone_min_clearance_m), self.zone_clearance_m)
 
 
 @dataclass(frozen=True)
@@ -540,6 +571,7 @@ class CurveProblem:
         g_kappa = 100.0 * (kappa / lim.kappa_plan_per_m - 1.0)
         if len(self.zones):
             g_zone = self._zone_violation(pts)
+            f = f + self._buffer_cost(g_zone)
         else:
             g_zone = np.zeros((X.shape[0], 0))
         g_vo = self._traffic(pts, d1, arc)
@@ -608,7 +640,11 @@ class CurveProblem:
         X = np.ascontiguousarray(np.atleast_2d(np.asarray(X, dtype=float)))
         f, gk, gv, length, pts = evaluate_population(X, *self._kernel_args())
         # no zones: g_zone is -1 (nothing checked), which the kernel fills in for an empty gz
-        gz = _aggregate(self._zone_violation(pts)) if len(self.zones) else _NO_ZONES
+        gz = _NO_ZONES
+        if len(self.zones):
+            per_sample = self._zone_violation(pts)
+            f = f + self._buffer_cost(per_sample)
+            gz = _aggregate(per_sample)
         lim = self.limits  # _assemble's formulas, in one compiled pass
         cap = float(self.length_cap_m)
         weights = float(lim.length_cap_weight), float(lim.zone_weight)
@@ -628,12 +664,23 @@ class CurveProblem:
         return f, g
 
     def _zone_violation(self, pts: np.ndarray) -> np.ndarray:
-        """``ZoneSet.violation`` of ``pts`` (..., 2) inflated by the safe radius and the zone
-        margin, compiled (:mod:`companion.planning.zone_kernel`: the same bits)."""
+        """``ZoneSet.violation`` of ``pts`` (..., 2) inflated by the clearance a curve must
+        keep (``zone_hard_clearance_m``), compiled (:mod:`companion.planning.zone_kernel`: the
+        same bits)."""
         flat = np.ascontiguousarray(pts, dtype=float).reshape(-1, 2)
-        inflate = float(self.limits.safe_radius_m + self.limits.zone_margin_m)
+        inflate = float(self.limits.zone_hard_clearance_m)
         out = zone_violation(flat, inflate, *zone_arrays(self.zones))
         return out.reshape(pts.shape[:-1])
+
+    def _buffer_cost(self, g_zone: np.ndarray) -> np.ndarray:
+        """(N, m) per-sample g1 -> (N,) the buffer's cost: ``zone_buffer_weight`` x the depth
+        of the deepest sample in the buffer (0 to its width; NaN stays NaN)."""
+        lim = self.limits
+        width = lim.zone_clearance_m - lim.zone_hard_clearance_m
+        if width <= 0.0 or lim.zone_buffer_weight == 0.0 or g_zone.shape[1] == 0:
+            return np.zeros(g_zone.shape[0])
+        deepest = g_zone.max(axis=1) + width
+        return lim.zone_buffer_weight * np.clip(deepest, 0.0, width)
 
     def report(self, x: np.ndarray) -> dict:
         """Figures for one decision vector: length, max kappa, min zone clearance, violation."""

@@ -170,21 +170,42 @@ def test_static_obstacles_when_vo_is_off():
     assert p.evaluate(p.x0[None])[1][0, 2] <= 0
 
 
-def test_zone_constraint_inflated_by_safe_radius():
+def test_zone_constraint_is_the_min_clearance_and_the_buffer_to_r_safe_a_cost():
+    # a straight curve passing a circular zone at a clearance of 0, 20, 55 and 65 m: g1 holds
+    # from zone_min_clearance_m (25 m) on; from there to R_safe + zone margin (60 m) each metre
+    # into the buffer costs zone_buffer_weight metres of length; without a minimum clearance
+    # (None) the whole 60 m is the constraint
     tail = _straight_tail()
     goal = (np.array([2000.0, 0.0]), 0.0)
-    for east, feasible in ((0.0, False), (150.0 + 55.0, False), (150.0 + 65.0, True)):
-        zones = ZoneSet.from_specs([("circle", 1000.0, east, 150.0)])
+    assert LIM.zone_hard_clearance_m == 25.0 and LIM.zone_clearance_m == 60.0
+    no_buffer = PlanningLimits(zone_min_clearance_m=None)
+    base = CurveProblem(tail, LIM, goal_pose=goal)
+    length = base.report(base.x0)["cost"]
+    for clearance, feasible, buffer_m, feasible_without in (
+        (0.0, False, 35.0, False),
+        (20.0, False, 35.0, False),
+        (55.0, True, 5.0, False),
+        (65.0, True, 0.0, True),
+    ):
+        zones = ZoneSet.from_specs([("circle", 1000.0, 150.0 + clearance, 150.0)])
         p = CurveProblem(tail, LIM, goal_pose=goal, zones=zones)
-        assert p.report(p.x0)["feasible"] == feasible
+        r = p.report(p.x0)
+        assert r["feasible"] == feasible, clearance
+        assert r["cost"] == pytest.approx(length + LIM.zone_buffer_weight * buffer_m, abs=0.01)
+        strict = CurveProblem(tail, no_buffer, goal_pose=goal, zones=zones)
+        assert strict.report(strict.x0)["feasible"] == feasible_without, clearance
+        assert strict.report(strict.x0)["cost"] == pytest.approx(length)
+    for bad in (dict(zone_min_clearance_m=-1.0), dict(zone_buffer_weight=float("nan"))):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            PlanningLimits(**bad)
 
 
 def test_zone_violation_outweighs_traffic_violation_in_the_sum():
-    # best effort compares summed violations: a curve 5 m inside a zone's margin must count
+    # best effort compares summed violations: a curve 5 m inside a zone's clearance must count
     # as worse than one that misses an intruder's VO radius by tens of metres
     tail = _straight_tail()
     goal = (np.array([2000.0, 0.0]), 0.0)
-    zones = ZoneSet.from_specs([("circle", 1000.0, 150.0 + 55.0, 150.0)])
+    zones = ZoneSet.from_specs([("circle", 1000.0, 150.0 + 20.0, 150.0)])
     g = {}
     for weight in (1.0, LIM.zone_weight):
         lim = PlanningLimits(zone_weight=weight)

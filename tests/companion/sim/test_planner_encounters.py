@@ -1,9 +1,9 @@
-"""Two encounters of the default campaign model that showed a planner failure, flown in the
+"""Three encounters of the default campaign model that showed a planner failure, flown in the
 kinematic closed loop with and without the fix (each fails without it).
 
-Both are the campaign's own files (``swerve campaign run --seed 0``, encounters 15 and 125),
-flown with the campaign's planner seed for their (seed, index), with the one fix alone, with
-neither and as shipped:
+All are the campaign's own files (``swerve campaign run --seed 0``, encounters 15, 125 and
+829), flown with the campaign's planner seed for their (seed, index), with the fix and
+without it:
 
 - ``default-s0-000015``: two intruders, two legs, the second crossing leg 2 soon after
   waypoint 1. Each leg planned on its own, every replan near the waypoint saw a clear curve
@@ -13,6 +13,10 @@ neither and as shipped:
   stayed infeasible for 26 s and the curves it ranked best by summed VO violation kept
   flying a 42-45 m pass. ``PlannerConfig.separation_first`` flies the candidate that keeps
   the most separation instead.
+- ``default-s0-000829``: three intruders on one leg that passes a zone. With the zone's
+  whole 60 m clearance (R_safe + zone margin) a constraint, the searches had no room on the
+  zone's side and flew a 42 m pass. With ``PlanningLimits.zone_min_clearance_m`` (25 m) the
+  rest is a buffer the planner pays to use, and it uses it for the traffic.
 """
 
 from __future__ import annotations
@@ -30,9 +34,10 @@ from mission.scenario import load_scenario
 HERE = Path(__file__).with_name("encounters")
 
 
-def _fly(index: int, **changes):
+def _fly(index: int, limits: dict | None = None, **changes):
     sc = load_scenario(HERE / f"default-s0-{index:06d}.yaml")
-    config = replace(PlannerConfig(limits=scenario_limits(sc)), **changes)
+    lim = replace(scenario_limits(sc), **(limits or {}))
+    config = replace(PlannerConfig(limits=lim), **changes)
     return run_scenario(sc, arm="swerve", seed=run_seed(0, index), config=config)
 
 
@@ -54,3 +59,15 @@ def test_the_fix_keeps_separation_that_the_planner_without_it_loses(index, optio
     assert off.losses_of_separation >= 1, off.min_separation_m
     shipped = _fly(index)  # both, as shipped
     assert shipped.losses_of_separation == 0 and shipped.mission_complete
+
+
+@pytest.mark.slow
+def test_the_zone_buffer_is_given_up_for_traffic_and_the_zone_itself_is_not():
+    strict = _fly(829, limits=dict(zone_min_clearance_m=None))  # all 60 m a constraint
+    assert strict.losses_of_separation >= 1, strict.min_separation_m
+    assert strict.summary["min_nfz_clearance_m"] > 59.0
+    shipped = _fly(829)
+    assert shipped.losses_of_separation == 0, shipped.min_separation_m
+    assert shipped.mission_complete and shipped.summary["nfz_incursions"] == 0
+    clearance = shipped.summary["min_nfz_clearance_m"]
+    assert 20.0 < clearance < 59.0  # into the buffer, not to the zone
