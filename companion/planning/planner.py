@@ -65,7 +65,7 @@ One step (the paper's deliberative loop), each part in its own module:
    infeasible and the curve it would fly, flown at airspeed against the intruders at
    constant velocity, comes within the safe radius inside the bands' look-ahead, the
    candidate that keeps the most separation (the previous curve, the bands' curve; none
-   that enters a zone) is flown instead when it keeps more ("separation_first").
+   that breaks the zone constraint g1) is flown instead when it keeps more ("separation_first").
 
 The path handed to guidance ends with a straight run-out of ``runout_m`` along the last
 waypoint's yaw (never optimised, not part of the mission), so that the vector field's open-end
@@ -226,8 +226,8 @@ class Planner:
         if j is None:
             return None
         n, k = curve.n_ctrl, self.config.max_free
-        before = [i for i in range(3, min(j - 2, n - 3))]
-        after = [i for i in range(max(j + 3, 3), n - 3)]
+        before = list(range(3, min(j - 2, n - 3)))
+        after = list(range(max(j + 3, 3), n - 3))
         take = min(len(before), max((k + 1) // 2, k - len(after)))
         return np.array(sorted(before[:take] + after[: k - take]), dtype=int)
 
@@ -333,7 +333,7 @@ class Planner:
         """Step 6: the curve a step that ends infeasible would fly (the best effort, or the
         previous curve kept), if flown at airspeed against the intruders at constant
         velocity, comes closer than the safe radius within the bands' look-ahead: of the
-        other candidates out of any zone (the previous curve, the bands' curve), the name
+        other candidates that keep g1 (the previous curve, the bands' curve), the name
         of the one that keeps the most separation when that is more; else None."""
         lim, ahead = self.limits, self.config.band_lookahead_s
         v, r_safe = lim.airspeed_m_s, lim.safe_radius_m
@@ -397,7 +397,7 @@ class Planner:
             if not traffic_ok(table, intr, lim)[0]:
                 prog.span(curve, table, flags)
         seen = dict(intruders_in_view=len(intr))
-        near_m = lim.safe_radius_m + lim.zone_margin_m + cfg.zone_near_m
+        near_m = lim.zone_clearance_m + cfg.zone_near_m
         if len(intr) == 0 and prog.static_ok and not self.zones.near(prog.table.points_m, near_m):
             return self._result(now, t0, flags | {"fast_path"})
         self._improve_count += 1

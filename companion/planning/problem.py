@@ -23,22 +23,22 @@ change must buy 1 m of length). b (m) is how far the curve comes into a zone's b
 band between the clearance a curve should keep (safe radius + zone margin, 60 m by default)
 and the one it must keep (``zone_min_clearance_m``, 25 m), at its deepest sample. The buffer is
 a cost, not a constraint: a curve that keeps clear of traffic only by using it is feasible, and
-beats every infeasible one, while any curve that is feasible without it costs less when it is
-shorter than 10 m of length per metre of buffer (``zone_buffer_weight``). So the search gives
-up the buffer before it gives up traffic separation, and the zone itself before neither.
+beats every infeasible one, while a curve feasible without it wins unless it is more than
+``zone_buffer_weight`` (10) metres longer per metre of buffer the other uses. So the search
+gives up the buffer before traffic separation, and the hard clearance (g1) never for either.
 
 Constraints (g <= 0 feasible), each aggregated over samples as the sum of the positive
 violations when any sample violates, else the largest (negative) margin:
   g0 curvature: 100 (kappa / kappa_plan - 1) at every sample of the whole curve, kappa_plan =
      kappa_plan_fraction / min_turn_radius (the rest of the turn rate is left to the guidance);
   g1 no-fly: zone_min_clearance_m (25 m; None: safe_radius + zone_margin, no buffer) -
-     signed distance, at every sample; a positive
-     aggregate is multiplied by ``zone_weight`` (default 1000), so that wherever every
-     candidate violates something (best effort) the search and the acceptance give up traffic
-     separation before zone clearance: a zone is a hard limit, a conflict that cannot be
-     solved is what best effort is for. With the plain sum (weight 1) best-effort steps
-     traded metres of zone incursion for metres of VO miss distance one for one, and flew
-     into zones (a campaign's only incursions, 63 m deep).
+     signed distance, at every sample; a positive aggregate is multiplied by ``zone_weight``
+     (default 1000), so that wherever every candidate violates something (best effort) the
+     search and the acceptance give up traffic separation before zone clearance: a zone is
+     a hard limit, a conflict that cannot be solved is what best effort is for. With the
+     plain sum (weight 1) best-effort steps traded metres of zone incursion for metres of VO
+     miss distance one for one, and flew into zones (a campaign's only incursions, 63 m
+     deep).
   g2 traffic, VO on: for samples with arc length <= airspeed * horizon (s in [0, s_tau]),
      R - d_min of the relative straight-line motion (VO), the intruder predicted (constant
      velocity) to the time t_j the aircraft reaches the sample (arc / airspeed), the ownship
