@@ -214,8 +214,9 @@ def test_link_blackout_is_survived_streams_rerequested_and_setpoints_resume(tmp_
             time.sleep(5.0)  # wall seconds: more than the companion's 3 s heartbeat-loss limit
             t_on = sim_time_s(f.truth)
             relay.blocked = False
-            n_before = len(setpoint_vehicle_times(f.tlog))
-            assert wait_for(lambda: len(setpoint_vehicle_times(f.tlog)) > n_before + 30, 60)
+            # wait for what is asserted below: more than 30 setpoints stamped after t_on
+            # (setpoints logged during the blackout count in the tlog, not after it)
+            assert wait_for(lambda: (setpoint_vehicle_times(f.tlog) > t_on).sum() > 30, 60)
             f.stop(f.fly)
             f.stop(f.sitl)
         finally:
