@@ -7,8 +7,8 @@ above the origin), vehicle time ``now_s``. Outputs: a command value when one is 
 :class:`companion.commands.Reposition` or :class:`companion.commands.CourseCommand`
 (ArduPlane), a :class:`companion.commands.PositionTarget` (PX4), which the runner encodes
 (:func:`companion.encode.command`) and sends — else None. Rate: ``rate_hz`` of vehicle time
-(default 5 Hz for ArduPlane, 10 Hz for PX4's offboard). State: the next due time, the last
-carrot / target, counters.
+(default 5 Hz for ArduPlane, 10 Hz for PX4's offboard). State: the next due time, the
+closest-point hint on the current path, the last carrot / target, counters.
 
 Schemes (``reposition`` and ``course`` for ArduPlane, ``offboard`` for PX4):
 
@@ -89,7 +89,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from companion.commands import CourseCommand, PositionTarget, Reposition
-from companion.guidance.vector_field import GuidanceParams, PathTable, vector_field
+from companion.guidance.vector_field import (
+    NEW_PATH_HINT,
+    GuidanceParams,
+    PathTable,
+    vector_field,
+)
 from companion.state import VehicleState
 from mission.frames import ned_to_geodetic
 
@@ -194,18 +199,24 @@ def lead_angle_rad(turn_rate_rad_s: float, l1_period_s: float, l1_damping: float
 
 
 def field_course(
-    table: PathTable, position_ne_m, course_rad: float, params: GuidanceParams, dt_s: float
-) -> tuple[float, float]:
-    """(ψ_r, ψ̇_r): the field's course at the aircraft and its rate along the aircraft's
-    motion (finite difference over ``dt_s`` at the airspeed along ``course_rad``)."""
+    table: PathTable,
+    position_ne_m,
+    course_rad: float,
+    params: GuidanceParams,
+    dt_s: float,
+    hint: int | None = None,
+) -> tuple[float, float, int]:
+    """(ψ_r, ψ̇_r, closest segment index for the next call's ``hint``): the field's course at
+    the aircraft and its rate along the aircraft's motion (finite difference over ``dt_s`` at
+    the airspeed along ``course_rad``). Without a hint the closest point is the global one."""
     p = np.asarray(position_ne_m, dtype=float)[:2]
-    phi, _, _, hint = vector_field(table, p, params)
+    phi, _, _, index = vector_field(table, p, params, hint)
     psi = math.atan2(phi[1], phi[0])
     step = params.airspeed_m_s * dt_s
     ahead = p + step * np.array([math.cos(course_rad), math.sin(course_rad)])
-    phi2, _, _, _ = vector_field(table, ahead, params, hint)
+    phi2, _, _, _ = vector_field(table, ahead, params, index)
     dpsi = (math.atan2(phi2[1], phi2[0]) - psi + math.pi) % (2.0 * math.pi) - math.pi
-    return psi, dpsi / dt_s
+    return psi, dpsi / dt_s, index
 
 
 def offboard_target(
@@ -244,6 +255,12 @@ class SetpointStream:
         self._hint: tuple[PathTable, int] | None = None
         self.sent = 0
 
+    def _hint_on(self, table: PathTable) -> int:
+        """Where the closest-point search on ``table`` starts: the last command's segment on
+        the same table, else (a new path) its start (``NEW_PATH_HINT``: the aircraft is taken
+        on along the path from where it starts, not to its globally closest point)."""
+        return self._hint[1] if self._hint is not None and self._hint[0] is table else NEW_PATH_HINT
+
     def due(self, now_s: float) -> bool:
         return now_s >= self.next_due_s - _TIME_TOL_S
 
@@ -277,7 +294,10 @@ class SetpointStream:
         course_now = state.course_rad if state.groundspeed_m_s > 3.0 else state.yaw_rad
         if not math.isfinite(course_now):
             course_now = 0.0
-        psi, psi_dot = field_course(table, pos, course_now, self.guidance, cfg.feedforward_dt_s)
+        psi, psi_dot, index = field_course(
+            table, pos, course_now, self.guidance, cfg.feedforward_dt_s, self._hint_on(table)
+        )
+        self._hint = (table, index)
         if cfg.scheme == "course":
             accel = self.guidance.airspeed_m_s**2 * self.guidance.kappa_max_per_m
             command = CourseCommand(psi, accel)
@@ -322,8 +342,7 @@ class SetpointStream:
         if not (math.isfinite(speed) and speed > 3.0):
             speed = self.guidance.airspeed_m_s
         lookahead = speed * self.config.offboard_lookahead_s()
-        hint = self._hint[1] if self._hint is not None and self._hint[0] is table else None
-        point, vel, acc, index = offboard_target(table, pos, speed, lookahead, hint)
+        point, vel, acc, index = offboard_target(table, pos, speed, lookahead, self._hint_on(table))
         self._hint = (table, index)
         lat, lon, _ = ned_to_geodetic(point[0], point[1], -altitude_m, state.origin)
         # above home, vertically (no earth curvature); home unknown: the origin is home

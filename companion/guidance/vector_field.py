@@ -5,7 +5,8 @@ length; built from NurbsCurve pieces whenever the planner changes the path, at m
 replanning rate), the aircraft position (north_m, east_m), course and constant airspeed.
 Outputs: a :class:`GuidanceCommand` with the field vector Phi (m/s, norm = airspeed), the
 commanded course and a turn-rate command saturated at ``airspeed * kappa_max``.
-State: none here; the caller keeps the closest-point index hint between calls (50 Hz).
+State: none here; the caller keeps the closest-point index hint between calls (50 Hz), and
+starts a new path's from ``NEW_PATH_HINT`` (its start: see there).
 
 The field: D = distance to the closest path point p*, N = unit vector towards p*, T = unit
 tangent at p*, G = (2/pi) atan(k_f D), H = sqrt(1 - G^2) and Phi = v (G N + a H T), renormalised
@@ -31,7 +32,24 @@ import numpy as np
 
 from companion.guidance import kernels as _k
 
-__all__ = ["PathTable", "GuidanceParams", "GuidanceCommand", "vector_field", "guidance_command"]
+__all__ = [
+    "NEW_PATH_HINT",
+    "PathTable",
+    "GuidanceParams",
+    "GuidanceCommand",
+    "vector_field",
+    "guidance_command",
+]
+
+#: The hint of the first closest-point search on a new path: its first segment. A path the
+#: planner hands over starts behind the aircraft (the piece cut in that step, or a fresh curve
+#: from the aircraft), so the aircraft is taken on along it from there; the search widens
+#: (window, then whole table) only when the aircraft is further along it than the window. The
+#: globally closest point is not where the aircraft is on a path that comes back near itself:
+#: a detour loop whose way back passes the next leg's start put the closest point on that
+#: leg, guidance cut the loop there, and the planner (projecting from its cut) rejoined too
+#: late to keep separation.
+NEW_PATH_HINT = 0
 
 
 # A piece's samples, kept while the piece lives: a path change re-samples the whole path, and

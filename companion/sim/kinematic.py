@@ -34,6 +34,7 @@ import numpy as np
 
 from companion.guidance.kernels import fly as fly_steps
 from companion.guidance.vector_field import (
+    NEW_PATH_HINT,
     GuidanceParams,
     PathTable,
     fly_params,
@@ -326,7 +327,7 @@ def run_closed_loop(
                     mode, table = "AUTO", None
             if mode == "AUTO" and (table is None or res.changed):
                 table = PathTable.from_curves(res.path)
-                hint = None
+                hint = NEW_PATH_HINT
         target_down = mission_down if guided_alt is None else -float(guided_alt)
         if mode != "AVOID_ADSB" and (avoidance is None or own_down == target_down):
             # the steps up to the next replan or avoidance update on this path, compiled

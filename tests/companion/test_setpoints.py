@@ -38,9 +38,9 @@ def state(n=0.0, e=0.0, t=0.0):
 
 
 def test_field_course_on_a_straight_path_and_converging_when_off_it():
-    psi, rate = field_course(straight(), [100.0, 0.0], 0.0, PARAMS, 0.5)
+    psi, rate, _ = field_course(straight(), [100.0, 0.0], 0.0, PARAMS, 0.5)
     assert psi == pytest.approx(0.0, abs=1e-9) and rate == pytest.approx(0.0, abs=1e-9)
-    psi, _ = field_course(straight(), [100.0, 80.0], 0.0, PARAMS, 0.5)
+    psi, _, _ = field_course(straight(), [100.0, 80.0], 0.0, PARAMS, 0.5)
     assert -math.pi / 2 < psi < -0.1  # back towards the path (west), still going north
 
 
@@ -48,7 +48,7 @@ def test_field_course_rate_on_a_circle_is_v_over_r():
     table = arc(300.0)
     p = table.points_m[100]
     course = math.atan2(*table.tangents[100][::-1])
-    _, rate = field_course(table, p, course, PARAMS, 0.5)
+    _, rate, _ = field_course(table, p, course, PARAMS, 0.5)
     # moving straight along the tangent leaves the circle slightly: the field turns a bit more
     assert rate == pytest.approx(23.0 / 300.0, rel=0.08)
 
@@ -162,3 +162,33 @@ def test_turn_demand_fraction_validated():
 def test_bad_scheme_rejected():
     with pytest.raises(ValueError, match="scheme"):
         SetpointConfig(scheme="attitude")
+
+
+def hairpin(gap=240.0):
+    """North 400 m, a U-turn, back south ``gap`` m east of the start and past it."""
+    up = np.column_stack([np.linspace(0.0, 400.0, 201), np.zeros(201)])
+    a = np.linspace(math.pi, 0.0, 190)[1:-1]
+    turn = np.column_stack([400.0 + gap / 2 * np.sin(a), gap / 2 + gap / 2 * np.cos(a)])
+    down = np.column_stack([np.linspace(400.0, -200.0, 301), np.full(301, gap)])
+    return PathTable.from_points(np.concatenate([up, turn, down]))
+
+
+@pytest.mark.parametrize("scheme", ["course", "reposition", "offboard"])
+def test_a_new_path_is_followed_from_its_start_in_every_scheme(scheme):
+    # 130 m east of the start, 110 m from the loop's way back (the globally closest point)
+    sp = SetpointStream(SetpointConfig(scheme=scheme), PARAMS)
+    table, st = hairpin(), state(n=2.0, e=130.0)
+    sp.make(table, st, 120.0, 850.0, 0.0)
+    if scheme == "offboard":
+        north, east = geodetic_to_ned(sp.last_target.lat_deg, sp.last_target.lon_deg, 0.0, ORIGIN)[
+            :2
+        ]
+        assert east < 20.0 and north > 0.0  # ahead on the way out, not on the way back
+    else:
+        assert -math.pi / 2 < sp.last_course_rad < 0.0  # north-west onto the start
+    _, _, index = field_course(table, [2.0, 130.0], 0.0, PARAMS, 0.5)  # no hint: global
+    assert table.arc_m[index] > 900.0  # what the stream would have followed
+    # on the same table the search goes on from the last command's segment
+    st2 = replace(st, north_m=40.0, east_m=60.0, time_s=2.0)
+    sp.make(table, st2, 120.0, 850.0, 2.0)
+    assert sp._hint[0] is table and table.arc_m[sp._hint[1]] < 100.0

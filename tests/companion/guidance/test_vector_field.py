@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from companion.guidance.vector_field import (
+    NEW_PATH_HINT,
     GuidanceParams,
     PathTable,
     guidance_command,
@@ -70,6 +71,46 @@ def test_open_end_fades_circulation():
     assert abs(phi[0]) < 1e-9 and phi[1] > 22.9  # at the end: straight to the end point
     phi, _, _, _ = vector_field(table, np.array([950.0, 0.0]), params)
     assert phi[0] > 0  # halfway into the fade: still moving along
+
+
+def _hairpin(gap_m=240.0):
+    """North 400 m from the origin, a U-turn of radius ``gap_m`` / 2, and back south past the
+    start, ``gap_m`` east of it (a detour loop whose way back passes where it began)."""
+    up = np.stack([np.linspace(0.0, 400.0, 201), np.zeros(201)], axis=1)
+    a = np.linspace(np.pi, 0.0, 190)[1:-1]
+    turn = np.stack([400.0 + gap_m / 2 * np.sin(a), gap_m / 2 + gap_m / 2 * np.cos(a)], axis=1)
+    down = np.stack([np.linspace(400.0, -200.0, 301), np.full(301, gap_m)], axis=1)
+    return PathTable.from_points(np.concatenate([up, turn, down]))
+
+
+def _northmost(table, state, params, hint, seconds=40.0, dt=0.02):
+    dp, north = DubinsParams(params.airspeed_m_s, params.kappa_max_per_m), state.north_m
+    for _ in range(int(seconds / dt)):
+        cmd = guidance_command(table, state.position_m, state.course_rad, params, hint)
+        hint, state = cmd.index, dubins_step(state, cmd.turn_rate_rad_s, dt, dp)
+        north = max(north, state.north_m)
+    return north
+
+
+def test_a_new_path_is_followed_from_its_start_not_from_its_globally_closest_point():
+    table, params = _hairpin(), GuidanceParams(airspeed_m_s=23.0)
+    aircraft = np.array([2.0, 130.0])  # 130 m east of the start, 110 m from the way back
+    _, dist, arc, _ = vector_field(table, aircraft, params)  # no hint: the global closest
+    assert abs(dist - 110.0) < 0.5 and arc > 900.0  # on the way back: the loop would be cut
+    phi, dist, arc, _ = vector_field(table, aircraft, params, NEW_PATH_HINT)
+    assert arc < 5.0 and abs(dist - 130.0) < 0.5  # the start of the path
+    assert phi[1] < 0.0  # converging west onto it
+    assert guidance_command(table, aircraft, 0.0, params, NEW_PATH_HINT).arc_m < 5.0
+    # flown from there: the loop from its start, against straight onto the way back south
+    start = DubinsState(2.0, 130.0, 0.0)
+    assert _northmost(table, start, params, NEW_PATH_HINT) > 380.0
+    assert _northmost(table, start, params, None) < 150.0
+
+
+def test_a_new_path_search_widens_when_the_aircraft_is_further_along_it():
+    table, params = _hairpin(), GuidanceParams(airspeed_m_s=23.0)
+    _, dist, arc, _ = vector_field(table, np.array([300.0, -5.0]), params, NEW_PATH_HINT)
+    assert abs(arc - 300.0) < 1.0 and abs(dist - 5.0) < 1e-6  # beyond the window: found
 
 
 # The reference the compiled guidance is held to: the same formulas on numpy arrays and Python

@@ -1,8 +1,8 @@
-"""Three encounters of the default campaign model that showed a planner failure, flown in the
-kinematic closed loop with and without the fix (each fails without it).
+"""Four encounters of the default campaign model that showed a planner or guidance failure,
+flown in the kinematic closed loop with and without the fix (each fails without it).
 
-All are the campaign's own files (``swerve campaign run --seed 0``, encounters 15, 125 and
-829), flown with the campaign's planner seed for their (seed, index), with the fix and
+All are the campaign's own files (``swerve campaign run --seed 0``, encounters 15, 125, 829
+and 953), flown with the campaign's planner seed for their (seed, index), with the fix and
 without it:
 
 - ``default-s0-000015``: two intruders, two legs, the second crossing leg 2 soon after
@@ -17,6 +17,12 @@ without it:
   whole 60 m clearance (R_safe + zone margin) a constraint, the searches had no room on the
   zone's side and flew a 42 m pass. With ``PlanningLimits.zone_min_clearance_m`` (25 m) the
   rest is a buffer the planner pays to use, and it uses it for the traffic.
+- ``default-s0-000953``: two intruders, two legs. A rescue flew a detour loop whose way back
+  passed waypoint 1, where the path goes on along leg 2; on the new path guidance took the
+  globally closest point, on leg 2, and cut the loop there; the planner, projecting from its
+  cut on the loop, rejoined only once the aircraft was a turn radius off it (17 m at the
+  closest). Guidance now follows a new path from its start
+  (:data:`companion.guidance.vector_field.NEW_PATH_HINT`).
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ from pathlib import Path
 
 import pytest
 
+import companion.sim.kinematic as kinematic
 from companion.campaign.runner import run_seed
 from companion.planning.planner import PlannerConfig
 from companion.sim.kinematic import run_scenario, scenario_limits
@@ -71,3 +78,14 @@ def test_the_zone_buffer_is_given_up_for_traffic_and_the_zone_itself_is_not():
     assert shipped.mission_complete and shipped.summary["nfz_incursions"] == 0
     clearance = shipped.summary["min_nfz_clearance_m"]
     assert 20.0 < clearance < 59.0  # into the buffer, not to the zone
+
+
+@pytest.mark.slow
+def test_guidance_follows_a_new_path_from_its_start_and_keeps_the_detour(monkeypatch):
+    shipped = _fly(953)
+    assert shipped.losses_of_separation == 0, shipped.min_separation_m
+    assert shipped.mission_complete and shipped.summary["nfz_incursions"] == 0
+    monkeypatch.setattr(kinematic, "NEW_PATH_HINT", None)  # a new path's global closest point
+    cut = _fly(953)
+    assert cut.losses_of_separation >= 1, cut.min_separation_m
+    assert cut.flags.get("rejoined", 0) > shipped.flags.get("rejoined", 0)
