@@ -17,6 +17,7 @@ from companion.guidance.vector_field import GuidanceParams, PathTable
 from companion.setpoints import SetpointConfig, SetpointStream, field_course, lead_angle_rad
 from companion.state import VehicleState
 from mission.frames import GeoOrigin, geodetic_to_ned
+from tests.companion.guidance.paths import hairpin
 
 ORIGIN = GeoOrigin(-19.87, -43.96, 850.0)
 PARAMS = GuidanceParams(airspeed_m_s=23.0, kappa_max_per_m=0.01)
@@ -164,15 +165,6 @@ def test_bad_scheme_rejected():
         SetpointConfig(scheme="attitude")
 
 
-def hairpin(gap=240.0):
-    """North 400 m, a U-turn, back south ``gap`` m east of the start and past it."""
-    up = np.column_stack([np.linspace(0.0, 400.0, 201), np.zeros(201)])
-    a = np.linspace(math.pi, 0.0, 190)[1:-1]
-    turn = np.column_stack([400.0 + gap / 2 * np.sin(a), gap / 2 + gap / 2 * np.cos(a)])
-    down = np.column_stack([np.linspace(400.0, -200.0, 301), np.full(301, gap)])
-    return PathTable.from_points(np.concatenate([up, turn, down]))
-
-
 @pytest.mark.parametrize("scheme", ["course", "reposition", "offboard"])
 def test_a_new_path_is_followed_from_its_start_in_every_scheme(scheme):
     # 130 m east of the start, 110 m from the loop's way back (the globally closest point)
@@ -180,9 +172,8 @@ def test_a_new_path_is_followed_from_its_start_in_every_scheme(scheme):
     table, st = hairpin(), state(n=2.0, e=130.0)
     sp.make(table, st, 120.0, 850.0, 0.0)
     if scheme == "offboard":
-        north, east = geodetic_to_ned(sp.last_target.lat_deg, sp.last_target.lon_deg, 0.0, ORIGIN)[
-            :2
-        ]
+        target = sp.last_target
+        north, east, _ = geodetic_to_ned(target.lat_deg, target.lon_deg, 0.0, ORIGIN)
         assert east < 20.0 and north > 0.0  # ahead on the way out, not on the way back
     else:
         assert -math.pi / 2 < sp.last_course_rad < 0.0  # north-west onto the start

@@ -12,6 +12,7 @@ from companion.guidance.vector_field import (
     vector_field,
 )
 from companion.sim.dubins import DubinsParams, DubinsState, dubins_step
+from tests.companion.guidance.paths import hairpin
 
 
 def _circle(radius, n=4000, turns=1.0):
@@ -73,16 +74,6 @@ def test_open_end_fades_circulation():
     assert phi[0] > 0  # halfway into the fade: still moving along
 
 
-def _hairpin(gap_m=240.0):
-    """North 400 m from the origin, a U-turn of radius ``gap_m`` / 2, and back south past the
-    start, ``gap_m`` east of it (a detour loop whose way back passes where it began)."""
-    up = np.stack([np.linspace(0.0, 400.0, 201), np.zeros(201)], axis=1)
-    a = np.linspace(np.pi, 0.0, 190)[1:-1]
-    turn = np.stack([400.0 + gap_m / 2 * np.sin(a), gap_m / 2 + gap_m / 2 * np.cos(a)], axis=1)
-    down = np.stack([np.linspace(400.0, -200.0, 301), np.full(301, gap_m)], axis=1)
-    return PathTable.from_points(np.concatenate([up, turn, down]))
-
-
 def _northmost(table, state, params, hint, seconds=40.0, dt=0.02):
     dp, north = DubinsParams(params.airspeed_m_s, params.kappa_max_per_m), state.north_m
     for _ in range(int(seconds / dt)):
@@ -93,7 +84,7 @@ def _northmost(table, state, params, hint, seconds=40.0, dt=0.02):
 
 
 def test_a_new_path_is_followed_from_its_start_not_from_its_globally_closest_point():
-    table, params = _hairpin(), GuidanceParams(airspeed_m_s=23.0)
+    table, params = hairpin(), GuidanceParams(airspeed_m_s=23.0)
     aircraft = np.array([2.0, 130.0])  # 130 m east of the start, 110 m from the way back
     _, dist, arc, _ = vector_field(table, aircraft, params)  # no hint: the global closest
     assert abs(dist - 110.0) < 0.5 and arc > 900.0  # on the way back: the loop would be cut
@@ -108,7 +99,7 @@ def test_a_new_path_is_followed_from_its_start_not_from_its_globally_closest_poi
 
 
 def test_a_new_path_search_widens_when_the_aircraft_is_further_along_it():
-    table, params = _hairpin(), GuidanceParams(airspeed_m_s=23.0)
+    table, params = hairpin(), GuidanceParams(airspeed_m_s=23.0)
     _, dist, arc, _ = vector_field(table, np.array([300.0, -5.0]), params, NEW_PATH_HINT)
     assert abs(arc - 300.0) < 1.0 and abs(dist - 5.0) < 1e-6  # beyond the window: found
 
