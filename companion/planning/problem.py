@@ -49,17 +49,20 @@ violations when any sample violates, else the largest (negative) margin:
      conflict 15-20 s ahead on the current heading is something to turn away from along the
      path rather than an infeasibility of every candidate. (A 10 s cap made the crowded
      closed loops less safe and slower; no cap made most fresh static conflicts infeasible.)
-     ``vo_whole_path`` (off by default): samples beyond s_tau are checked too, with the minimum
-     horizon -- the same one the samples just inside s_tau get, so the constraint does not
-     jump where a sample enters the window. With the window's edge a cliff (unchecked beyond
-     s_tau), a conflict just past it was invisible, became a violation of tens of metres
-     when the cut moved the sample inside, and the next accepted curve pushed it just past
-     the edge again -- a rescue search at every replan, and the conflict met late. Beyond
-     s_tau each sample is the ownship at its time on the path against the intruder's
-     constant-velocity prediction, extrapolated vo_min_horizon_s along the tangent. (On, the
-     kinematic campaigns ran 1.3-1.7x faster with the same loss-of-separation counts on the
-     samples tried, but different encounters; it is off because it changes the built-in
-     flights that tests pin, e.g. crowded's pass under HIGH1.)
+     ``vo_whole_path`` (on by default since 2026-12-24): samples beyond s_tau are checked
+     too, with the minimum horizon -- the same one the samples just inside s_tau get, so the
+     constraint does not jump where a sample enters the window. Beyond s_tau each sample is
+     the ownship at its time on the path against the intruder's constant-velocity
+     prediction, extrapolated vo_min_horizon_s along the tangent. Off, the window's edge is
+     a cliff: a conflict just past it is invisible, so a curve that will pass an intruder at
+     25 m counts as feasible and is kept; it becomes a violation of tens of metres once the
+     cut moves the sample inside, when the turn that would have cleared it is no longer
+     there, and the next accepted curve pushes it just past the edge again -- a rescue
+     search at nearly every replan, and the conflict met late. On, the default model's
+     campaigns (1000 encounters each, swerve arm) went from 9 to 4 losses of separation on
+     seed 3 and from 4 to 6 on seed 0 (the development seed the other fixes were found
+     on), completed 1988 -> 1997 of 2000 missions and ran 1.5x faster (README, "The whole
+     path under the VO").
      The paper's literal reading, the full tau from every sample
      (``vo_remaining_horizon=False``), extrapolates each tangent 20 s ahead and rejects most
      ways of passing behind a crossing aircraft (offline runs found no feasible path in
@@ -122,7 +125,7 @@ class PlanningLimits:
     vo_remaining_horizon: bool = True
     vo_min_horizon_s: float = 5.0
     vo_max_horizon_s: float = 15.0
-    vo_whole_path: bool = False
+    vo_whole_path: bool = True
     length_cap_factor: float = 1.5
     length_cap_weight: float = 0.1
     zone_weight: float = 1000.0  # g1 (zones) before g2 (traffic) in best effort

@@ -1,9 +1,9 @@
-"""Four encounters of the default campaign model that showed a planner or guidance failure,
+"""Five encounters of the default campaign model that showed a planner or guidance failure,
 flown in the kinematic closed loop with and without the fix (each fails without it).
 
 All are the campaign's own files (``swerve campaign run --seed 0``, encounters 15, 125, 829
-and 953), flown with the campaign's planner seed for their (seed, index), with the fix and
-without it:
+and 953; ``--seed 3``, encounter 369), flown with the campaign's planner seed for their
+(seed, index), with the fix and without it:
 
 - ``default-s0-000015``: two intruders, two legs, the second crossing leg 2 soon after
   waypoint 1. Each leg planned on its own, every replan near the waypoint saw a clear curve
@@ -22,7 +22,16 @@ without it:
   globally closest point, on leg 2, and cut the loop there; the planner, projecting from its
   cut on the loop, rejoined only once the aircraft was a turn radius off it (17 m at the
   closest). Guidance now follows a new path from its start
-  (:data:`companion.guidance.vector_field.NEW_PATH_HINT`).
+  (:data:`companion.guidance.vector_field.NEW_PATH_HINT`). The planner came to fly that loop
+  with the VO checked only within its horizon's reach; with the whole path checked
+  (``PlanningLimits.vo_whole_path``, the default since) it passes without it, so the test
+  flies the horizon-limited VO, where the guidance fault shows.
+- ``default-s3-000369``: one intruder crossing leg 1 at 41 m/s, noisy ADS-B. With the VO
+  checked only within the horizon's reach (460 m of path), curves that would pass it at
+  3-27 m beyond that counted as feasible and were kept; the conflict came inside the window
+  23 s before the closest approach, and every replan after it was infeasible, flipping
+  between candidates into a 33 m pass. ``PlanningLimits.vo_whole_path`` checks the whole
+  curve.
 """
 
 from __future__ import annotations
@@ -41,11 +50,11 @@ from mission.scenario import load_scenario
 HERE = Path(__file__).with_name("encounters")
 
 
-def _fly(index: int, limits: dict | None = None, **changes):
-    sc = load_scenario(HERE / f"default-s0-{index:06d}.yaml")
+def _fly(index: int, limits: dict | None = None, seed: int = 0, **changes):
+    sc = load_scenario(HERE / f"default-s{seed}-{index:06d}.yaml")
     lim = replace(scenario_limits(sc), **(limits or {}))
     config = replace(PlannerConfig(limits=lim), **changes)
-    return run_scenario(sc, arm="swerve", seed=run_seed(0, index), config=config)
+    return run_scenario(sc, arm="swerve", seed=run_seed(seed, index), config=config)
 
 
 FIXES = ("span", "separation_first")
@@ -82,10 +91,20 @@ def test_the_zone_buffer_is_given_up_for_traffic_and_the_zone_itself_is_not():
 
 @pytest.mark.slow
 def test_guidance_follows_a_new_path_from_its_start_and_keeps_the_detour(monkeypatch):
-    shipped = _fly(953)
+    horizon = dict(vo_whole_path=False)  # the planner that flies the detour loop here
+    shipped = _fly(953, limits=horizon)
     assert shipped.losses_of_separation == 0, shipped.min_separation_m
     assert shipped.mission_complete and shipped.summary["nfz_incursions"] == 0
     monkeypatch.setattr(kinematic, "NEW_PATH_HINT", None)  # a new path's global closest point
-    cut = _fly(953)
+    cut = _fly(953, limits=horizon)
     assert cut.losses_of_separation >= 1, cut.min_separation_m
     assert cut.flags.get("rejoined", 0) > shipped.flags.get("rejoined", 0)
+
+
+@pytest.mark.slow
+def test_the_vo_over_the_whole_path_sees_a_conflict_beyond_the_horizon_in_time():
+    edge = _fly(369, limits=dict(vo_whole_path=False), seed=3)  # VO within 460 m of path
+    assert edge.losses_of_separation >= 1, edge.min_separation_m
+    shipped = _fly(369, seed=3)
+    assert shipped.losses_of_separation == 0, shipped.min_separation_m
+    assert shipped.mission_complete and shipped.summary["nfz_incursions"] == 0
