@@ -59,6 +59,15 @@ Tracks lacking data are kept, conservatively:
   |altitude difference| > the vertical band (``filtered_band``) leave a track out of that answer
   (kept in the tracker); of the rest only the ``max_planner_tracks`` nearest (3-D) are given,
   the others counted as ``capped``. These three count per query (per track left out).
+- The band holds (``band_hold_s``, default 3 s): a track that was inside the vertical band at
+  a query within the last ``band_hold_s`` of vehicle time is still given when its altitude
+  now puts it outside (counted as ``band_held`` per query). One report's altitude noise
+  must not take an intruder near the band's edge out of the planner's view and put it back
+  at the next report: with 13 m of noise an intruder 19.5 m below flickered out of 163 of
+  538 replans (a campaign encounter, 46 times in and out), and every replan started its
+  search over. Three seconds are three reports in a row at 1 Hz, the slowest ADS-B rate the
+  default encounter model draws; an intruder that really leaves the band is avoided that
+  much longer. A track never seen inside the band is not held (0: no hold).
 """
 
 from __future__ import annotations
@@ -108,6 +117,7 @@ class TrackerConfig:
     restart_reports: int = 3
     max_tracks: int = 64
     max_planner_tracks: int = 16
+    band_hold_s: float = 3.0
 
     def __post_init__(self) -> None:
         if not self.expiry_s > 0.0:
@@ -118,6 +128,8 @@ class TrackerConfig:
             raise ValueError(
                 f"TrackerConfig.vertical_band_m must be >= 0, got {self.vertical_band_m}"
             )
+        if not self.band_hold_s >= 0.0:
+            raise ValueError(f"TrackerConfig.band_hold_s must be >= 0, got {self.band_hold_s}")
         for name in ("max_speed_m_s", "max_vertical_speed_m_s", "teleport_base_m"):
             if not getattr(self, name) > 0.0:
                 raise ValueError(f"TrackerConfig.{name} must be > 0, got {getattr(self, name)}")
@@ -137,13 +149,14 @@ def _kinematics(track: Track) -> tuple[float, ...]:
 
 class _Entry:
     """What the tracker holds for one ICAO: the track (and its kinematics as floats), the
-    source it is bound to, and the restart candidate (a track built from rejected
-    'teleported' reports, with their count)."""
+    source it is bound to, the restart candidate (a track built from rejected 'teleported'
+    reports, with their count) and the last query time it was inside the vertical band."""
 
-    __slots__ = ("track", "kin", "source", "candidate", "candidate_reports")
+    __slots__ = ("track", "kin", "source", "candidate", "candidate_reports", "in_band_s")
 
     def __init__(self, track: Track, source) -> None:
         self.source = source
+        self.in_band_s = -math.inf
         self.candidate: Track | None = None
         self.candidate_reports = 0
         self.set(track)
@@ -390,20 +403,27 @@ class Tracker:
         """Live tracks predicted to ``now_s``, sorted by ICAO.
 
         With ``own_ned_m`` (3,) the answer keeps only tracks inside R_view (horizontal) and the
-        vertical band (a track without altitude is taken to be at our altitude), and of those
-        the ``max_planner_tracks`` nearest (3-D).
+        vertical band (a track without altitude is taken to be at our altitude; one inside it
+        within the last ``band_hold_s`` is held), and of those the ``max_planner_tracks``
+        nearest (3-D).
         """
         self.expire(now_s)
         out = []
         own = None if own_ned_m is None else np.asarray(own_ned_m, dtype=float)
+        cfg = self.config
         for icao in sorted(self._entries):
-            track = self._entries[icao].track.predict(now_s)
+            entry = self._entries[icao]
+            track = entry.track.predict(now_s)
             if own is not None:
                 rel = track.position_ned_m - own
-                if math.hypot(rel[0], rel[1]) > self.config.view_range_m:
+                if math.hypot(rel[0], rel[1]) > cfg.view_range_m:
                     self.counters["filtered_range"] += 1
                     continue
-                if track.altitude_valid and abs(rel[2]) > self.config.vertical_band_m:
+                if not track.altitude_valid or abs(rel[2]) <= cfg.vertical_band_m:
+                    entry.in_band_s = now_s
+                elif now_s - entry.in_band_s <= cfg.band_hold_s:
+                    self.counters["band_held"] += 1
+                else:
                     self.counters["filtered_band"] += 1
                     continue
             out.append(track)

@@ -148,6 +148,33 @@ def test_view_range_and_vertical_band_filters():
     assert len(tr.tracks(10.0)) == 4  # filters do not delete tracks
 
 
+def test_the_band_holds_a_track_seen_inside_it_through_a_noisy_altitude():
+    own = [0.0, 0.0, -120.0]
+    tr = Tracker(TrackerConfig(vertical_band_m=30.0))  # band_hold_s 3 s by default
+    tr.update(report(icao=1, n=500.0, alt=100.0, t=10.0, speed=0.0), ORIGIN)  # 20 m below
+    tr.update(report(icao=2, n=500.0, alt=200.0, t=10.0, speed=0.0), ORIGIN)  # never inside
+    assert [t.icao for t in tr.tracks(10.0, own_ned_m=own)] == [1]
+    tr.update(report(icao=1, n=500.0, alt=85.0, t=11.0, speed=0.0), ORIGIN)  # 35 m: noise
+    assert [t.icao for t in tr.tracks(11.0, own_ned_m=own)] == [1]
+    assert [t.icao for t in tr.tracks(13.0, own_ned_m=own)] == [1]  # 3 s since inside
+    assert tr.counters["band_held"] == 2
+    assert tr.tracks(13.1, own_ned_m=own) == ()  # outside for longer: filtered
+    tr.update(report(icao=1, n=500.0, alt=110.0, t=14.0, speed=0.0), ORIGIN)  # back inside
+    assert [t.icao for t in tr.tracks(14.0, own_ned_m=own)] == [1]
+    assert tr.counters["filtered_band"] == 5 + 1  # icao 2 at all five queries, icao 1 once
+
+
+def test_no_band_hold_filters_at_the_first_report_outside():
+    own = [0.0, 0.0, -120.0]
+    tr = Tracker(TrackerConfig(vertical_band_m=30.0, band_hold_s=0.0))
+    tr.update(report(n=500.0, alt=100.0, t=10.0, speed=0.0), ORIGIN)
+    assert len(tr.tracks(10.0, own_ned_m=own)) == 1
+    tr.update(report(n=500.0, alt=85.0, t=10.5, speed=0.0), ORIGIN)
+    assert tr.tracks(10.5, own_ned_m=own) == ()
+    with pytest.raises(ValueError, match="band_hold_s"):
+        TrackerConfig(band_hold_s=-1.0)
+
+
 def test_decode_traffic_converts_mavlink_units():
     msg = mavlink.MAVLink_adsb_vehicle_message(
         ICAO_address=0xA00001,
