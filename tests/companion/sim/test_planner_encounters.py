@@ -2,7 +2,7 @@
 flown in the kinematic closed loop with and without the fix (each fails without it).
 
 All are the campaign's own files (``swerve campaign run --seed 0``, encounters 15, 125, 829
-and 953; ``--seed 3``, encounter 369), flown with the campaign's planner seed for their
+and 953; ``--seed 3``, encounter 608), flown with the campaign's planner seed for their
 (seed, index), with the fix and without it:
 
 - ``default-s0-000015``: two intruders, two legs, the second crossing leg 2 soon after
@@ -26,12 +26,11 @@ and 953; ``--seed 3``, encounter 369), flown with the campaign's planner seed fo
   with the VO checked only within its horizon's reach; with the whole path checked
   (``PlanningLimits.vo_whole_path``, the default since) it passes without it, so the test
   flies the horizon-limited VO, where the guidance fault shows.
-- ``default-s3-000369``: one intruder crossing leg 1 at 41 m/s, noisy ADS-B. With the VO
-  checked only within the horizon's reach (460 m of path), curves that would pass it at
-  3-27 m beyond that counted as feasible and were kept; the conflict came inside the window
-  23 s before the closest approach, and every replan after it was infeasible, flipping
-  between candidates into a 33 m pass. ``PlanningLimits.vo_whole_path`` checks the whole
-  curve.
+- ``default-s3-000608``: three intruders, two legs, perfect sensing (so no tracker in the
+  loop). With the VO checked only within the horizon's reach (460 m of path) a conflict
+  beyond it counts as feasible until the cut brings it inside, and here it came too late:
+  a 12 m pass 4.5 s after waypoint 1. ``PlanningLimits.vo_whole_path`` checks the whole
+  curve. (Traced: seed 3's 369, in the README.)
 """
 
 from __future__ import annotations
@@ -103,8 +102,8 @@ def test_guidance_follows_a_new_path_from_its_start_and_keeps_the_detour(monkeyp
 
 @pytest.mark.slow
 def test_the_vo_over_the_whole_path_sees_a_conflict_beyond_the_horizon_in_time():
-    edge = _fly(369, limits=dict(vo_whole_path=False), seed=3)  # VO within 460 m of path
+    edge = _fly(608, limits=dict(vo_whole_path=False), seed=3)  # VO within 460 m of path
     assert edge.losses_of_separation >= 1, edge.min_separation_m
-    shipped = _fly(369, seed=3)
+    shipped = _fly(608, seed=3)
     assert shipped.losses_of_separation == 0, shipped.min_separation_m
     assert shipped.mission_complete and shipped.summary["nfz_incursions"] == 0
