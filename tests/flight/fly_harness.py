@@ -157,6 +157,26 @@ def wait_for(predicate, timeout_s: float, poll_s: float = 0.2) -> bool:
     return False
 
 
+def wait_for_sim_time(
+    truth: Path, t_s: float, stall_s: float = 60.0, cap_s: float = 900.0, poll_s: float = 0.5
+) -> bool:
+    """Wait until the truth log's sim time passes ``t_s``. A slow sim is not a failure: this
+    fails only when the sim time has not advanced for ``stall_s`` wall seconds (the flight
+    stopped) or after ``cap_s`` wall seconds in all (a runaway wait)."""
+    start = last_move = time.monotonic()
+    last = sim_time_s(truth)
+    while True:
+        now_t = sim_time_s(truth)
+        if now_t is not None and now_t > t_s:
+            return True
+        now = time.monotonic()
+        if now_t != last:
+            last, last_move = now_t, now
+        if now - last_move > stall_s or now - start > cap_s:
+            return False
+        time.sleep(poll_s)
+
+
 def sim_time_s(truth: Path) -> float | None:
     """The latest sim time in a truth log being written (None before the first sample)."""
     import json

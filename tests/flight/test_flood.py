@@ -19,7 +19,13 @@ from companion.demo.run import input_counters
 from companion.tracker import TrackerConfig
 from mission.frames import GeoOrigin, ned_to_geodetic
 from mission.scoring import score
-from tests.flight.fly_harness import Flight, UdpRelay, setpoint_vehicle_times, sim_time_s, wait_for
+from tests.flight.fly_harness import (
+    Flight,
+    UdpRelay,
+    setpoint_vehicle_times,
+    sim_time_s,
+    wait_for_sim_time,
+)
 
 pytestmark = [pytest.mark.flight, pytest.mark.slow]
 
@@ -113,13 +119,14 @@ def test_a_flood_of_adsb_is_capped_counted_and_the_flight_goes_on(tmp_path):
             f.start_fly("--scenario", "head-on", "--takeover", port=relay.port)
             # the real intruder is reported from ~34 s (1.5 km sensing range): flood from 40 s
             # of vehicle time, through the closest approach (65 s)
-            assert wait_for(lambda: (sim_time_s(f.truth) or 0.0) > 40.0, 120)
+            assert wait_for_sim_time(f.truth, 40.0)
             t_from = sim_time_s(f.truth)
             flooder.start()
             # under the flood the 2-core machine's three busy processes (this one sending, the
             # companion decoding, the SITL) share the CPU: the SITL has run at 0.3x real time
-            # here, so the wall time allowed is for that, not for the 4x asked
-            assert wait_for(lambda: (sim_time_s(f.truth) or 0.0) > 75.0, 180)
+            # here and slower on a loaded CI host, so what is waited for is progress (the sim
+            # time still advancing), not the 4x asked
+            assert wait_for_sim_time(f.truth, 75.0)
             flooder.stop.set()
             flooder.join(5)
             t_to = sim_time_s(f.truth)
