@@ -11,7 +11,8 @@ scenario text, so workers on other machines need the package, not the campaign d
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable
+from itertools import islice
 
 from companion.campaign.rows import Job, run_jobs
 
@@ -27,7 +28,7 @@ def _run_batch(jobs: list[Job]) -> list[dict]:
 
 
 def run_ray(
-    jobs: Sequence[Job],
+    jobs: Iterable[Job],
     on_row: Callable[[dict], None],
     *,
     num_cpus: int | None = None,
@@ -51,14 +52,19 @@ def run_ray(
     task = ray.remote(num_cpus=1)(_run_batch)
     cpus = int(ray.cluster_resources().get("CPU", 1))
     limit = max_in_flight or max(2 * cpus, 1)
-    batches = [list(jobs[i : i + batch_size]) for i in range(0, len(jobs), batch_size)]
+    it = iter(jobs)  # batches taken as Ray has room for them: the jobs may be drawn lazily
     pending: list = []
     try:
-        nxt = 0
-        while nxt < len(batches) or pending:
-            while nxt < len(batches) and len(pending) < limit:
-                pending.append(task.remote(batches[nxt]))
-                nxt += 1
+        more = True
+        while more or pending:
+            while more and len(pending) < limit:
+                batch = list(islice(it, batch_size))
+                if not batch:
+                    more = False
+                    break
+                pending.append(task.remote(batch))
+            if not pending:
+                break
             ready, pending = ray.wait(pending, num_returns=1)
             for rows in ray.get(ready):
                 for row in rows:

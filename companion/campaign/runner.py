@@ -2,8 +2,10 @@
 
 Inputs: a model and (count, seed), or a set of scenario files; the arms; the sim; the backend.
 Outputs, in the campaign directory: ``campaign.json`` (what was asked), ``encounters/<id>.yaml``
-(every encounter as a scenario file) and ``rows.jsonl`` (:class:`companion.campaign.rows.
-RowFile`), one row written and flushed as each job finishes, in completion order.
+(every encounter as a scenario file, written when its jobs are handed out: a model's
+encounters are drawn lazily, :func:`plan_campaign`) and ``rows.jsonl``
+(:class:`companion.campaign.rows.RowFile`), one row written and flushed as each job finishes,
+in completion order.
 
 Backends: ``local`` — a pool of ``workers`` spawned processes, one included
 (:mod:`companion.campaign.pool`: SIGINT ignored in the workers, so Ctrl-C reaches only this
@@ -20,7 +22,7 @@ from __future__ import annotations
 
 import json
 import sys
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,7 +30,15 @@ import numpy as np
 
 from companion.campaign.rows import Job, RowFile
 
-__all__ = ["CampaignSpec", "CampaignError", "plan_jobs", "run_campaign", "run_local"]
+__all__ = [
+    "CampaignError",
+    "CampaignPlan",
+    "CampaignSpec",
+    "plan_campaign",
+    "plan_jobs",
+    "run_campaign",
+    "run_local",
+]
 
 
 class CampaignError(ValueError):
@@ -76,20 +86,20 @@ def _scenario_files(paths: Sequence[Path]) -> list[Path]:
     return files
 
 
-def _encounters(spec: CampaignSpec) -> list[tuple[str, int | None, int, str, dict, str]]:
-    """(id, seed, index, scenario text, descriptors, file name) of every encounter."""
-    from mission.encounter_model import load_model
-    from mission.encounters import draw_encounter, nominal_miss_m, scenario_class
+def _drawn(model, seed: int, index: int) -> tuple[str, int | None, int, str, dict, str]:
+    from mission.encounters import draw_encounter
+
+    e = draw_encounter(model, seed, index)
+    desc = {"model": model.name, **e.descriptors}
+    return (e.id, seed, index, e.yaml(), desc, f"encounters/{e.id}.yaml")
+
+
+def _scenario_encounters(spec: CampaignSpec) -> list[tuple[str, int | None, int, str, dict, str]]:
+    """(id, seed, index, scenario text, descriptors, file name) of every scenario file."""
+    from mission.encounters import nominal_miss_m, scenario_class
     from mission.scenario import ScenarioError, load_scenario
 
     out = []
-    if not spec.scenarios:
-        model = load_model(spec.model_path)
-        for i in range(spec.count):
-            e = draw_encounter(model, spec.seed, i)
-            desc = {"model": model.name, **e.descriptors}
-            out.append((e.id, spec.seed, i, e.yaml(), desc, f"encounters/{e.id}.yaml"))
-        return out
     seen: set[str] = set()
     for i, f in enumerate(_scenario_files(spec.scenarios)):
         try:
@@ -130,8 +140,21 @@ def _has_mission_file(text: str) -> bool:
     return isinstance(data, dict) and data.get("mission_file") is not None
 
 
-def plan_jobs(spec: CampaignSpec, *, resume: bool = False) -> tuple[list[Job], int]:
-    """Write ``campaign.json`` and the encounter files; (jobs still to run, pairs done)."""
+@dataclass
+class CampaignPlan:
+    """What is still to fly: ``jobs`` (an iterator: a model's encounters are drawn, and their
+    files written, as the backend takes their jobs), ``done`` pairs already with a good row,
+    ``total`` pairs in all."""
+
+    jobs: Iterator[Job]
+    done: int
+    total: int
+
+
+def plan_campaign(spec: CampaignSpec, *, resume: bool = False) -> CampaignPlan:
+    """Check ``resume`` against ``campaign.json``, write it, and plan the jobs. A model's
+    encounter i is drawn only when its jobs are due (so a 10^5-encounter campaign starts at
+    once, holds only the jobs in flight, and a resume skips finished encounters undrawn)."""
     out = spec.out_dir
     meta_path = out / "campaign.json"
     if resume and meta_path.exists():
@@ -146,29 +169,58 @@ def plan_jobs(spec: CampaignSpec, *, resume: bool = False) -> tuple[list[Job], i
     elif not resume and (out / "rows.jsonl").exists() and (out / "rows.jsonl").stat().st_size:
         raise CampaignError(f"{out}/rows.jsonl exists: use --resume to continue, or a new --out")
     (out / "encounters").mkdir(parents=True, exist_ok=True)
-    encounters = _encounters(spec)
-    meta = spec.as_json()
-    meta["encounters"] = len(encounters)
-    meta_path.write_text(json.dumps(meta, indent=2) + "\n")
     rows = RowFile(out / "rows.jsonl")
     rows.repair()
     done = {(r["encounter"], r["arm"]) for r in rows.read() if not r.get("error")}
-    jobs = []
-    for eid, seed, index, text, desc, name in encounters:
-        if not name.startswith("/"):
-            (out / name).write_text(text, encoding="utf-8")
-        for arm in spec.arms:
-            if (eid, arm) in done:
-                continue
-            jobs.append(
-                Job(eid, seed, index, arm, spec.sim, run_seed(seed or 0, index), text, name, desc)
-            )
-    n_done = sum(1 for e in encounters for a in spec.arms if (e[0], a) in done)
-    return jobs, n_done
+    meta = spec.as_json()
+    if spec.scenarios:
+        encounters = _scenario_encounters(spec)
+        ids = [e[0] for e in encounters]
+        source: Iterator = iter(encounters)
+    else:
+        from mission.encounter_model import load_model
+        from mission.encounters import encounter_id
+
+        model = load_model(spec.model_path)
+        ids = [encounter_id(model.name, spec.seed, i) for i in range(spec.count)]
+        source = (
+            _drawn(model, spec.seed, i)
+            for i, eid in enumerate(ids)
+            if any((eid, a) not in done for a in spec.arms)
+        )
+    meta["encounters"] = len(ids)
+    meta_path.write_text(json.dumps(meta, indent=2) + "\n")
+    n_done = sum(1 for eid in ids for a in spec.arms if (eid, a) in done)
+
+    def jobs() -> Iterator[Job]:
+        for eid, seed, index, text, desc, name in source:
+            if not name.startswith("/"):
+                (out / name).write_text(text, encoding="utf-8")
+            for arm in spec.arms:
+                if (eid, arm) not in done:
+                    yield Job(
+                        eid,
+                        seed,
+                        index,
+                        arm,
+                        spec.sim,
+                        run_seed(seed or 0, index),
+                        text,
+                        name,
+                        desc,
+                    )
+
+    return CampaignPlan(jobs(), n_done, len(ids) * len(spec.arms))
+
+
+def plan_jobs(spec: CampaignSpec, *, resume: bool = False) -> tuple[list[Job], int]:
+    """:func:`plan_campaign` with every job drawn now: (jobs still to run, pairs done)."""
+    plan = plan_campaign(spec, resume=resume)
+    return list(plan.jobs), plan.done
 
 
 def run_local(
-    jobs: Sequence[Job],
+    jobs: Iterable[Job],
     workers: int,
     on_row: Callable[[dict], None],
     *,
@@ -213,8 +265,9 @@ def run_campaign(
     memory_limit: int | None = None,
 ) -> tuple[bool, int]:
     """Plan and run a campaign (see the module docstring); (completed, rows written now)."""
-    jobs, n_done = plan_jobs(spec, resume=resume)
-    bar = _progress(len(jobs) + n_done, n_done, quiet)
+    plan = plan_campaign(spec, resume=resume)
+    jobs = plan.jobs
+    bar = _progress(plan.total, plan.done, quiet)
     losses = {a: 0 for a in spec.arms}
     written = 0
     rows = RowFile(spec.out_dir / "rows.jsonl")

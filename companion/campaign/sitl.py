@@ -24,7 +24,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from pathlib import Path
 
@@ -139,7 +139,7 @@ def _fly(job: Job, out_dir: Path, speedup: float, flights: _Flights) -> dict | N
 
 
 def run_sitl(
-    jobs: Sequence[Job],
+    jobs: Iterable[Job],
     out_dir: Path,
     workers: int,
     on_row: Callable[[dict], None],
@@ -148,14 +148,14 @@ def run_sitl(
 ) -> bool:
     """Fly ``jobs`` ``workers`` at a time; ``on_row`` per finished flight. False if
     interrupted."""
-    for job in jobs:
+    todo = list(jobs)  # (drawing them all writes their scenario files: the flights read those)
+    for job in todo:
         if job.arm not in SITL_ARMS:
             raise ValueError(
                 f"arm {job.arm!r} cannot fly in the SITL (only {', '.join(SITL_ARMS)})"
             )
     flights = _Flights()
     pool = ThreadPoolExecutor(max_workers=max(1, workers))
-    todo = list(jobs)
     running: set = set()
     try:
         while todo or running:

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from companion.campaign.rows import RowFile
-from companion.campaign.runner import CampaignError, CampaignSpec, plan_jobs
+from companion.campaign.runner import CampaignError, CampaignSpec, plan_campaign, plan_jobs
 from companion.cli import main
 
 TINY = Path(__file__).with_name("tiny_model.yaml")
@@ -48,6 +48,43 @@ def test_plan_writes_encounters_and_resume_skips_finished_pairs(tmp_path):
     other = CampaignSpec(tmp_path, ("swerve",), model_path=TINY, count=3, seed=5)
     with pytest.raises(CampaignError, match="different seed"):
         plan_jobs(other, resume=True)
+
+
+def test_a_models_encounters_are_drawn_as_their_jobs_are_taken_and_resume_skips_done_ones(
+    tmp_path, monkeypatch
+):
+    import mission.encounters
+
+    drawn = []
+    real = mission.encounters.draw_encounter
+
+    def counting(model, seed, index):
+        drawn.append(index)
+        return real(model, seed, index)
+
+    monkeypatch.setattr(mission.encounters, "draw_encounter", counting)
+    spec = CampaignSpec(tmp_path, ("swerve", "no-vo"), model_path=TINY, count=4, seed=4)
+    plan = plan_campaign(spec)
+    assert (plan.done, plan.total) == (0, 8) and drawn == []
+    assert not list((tmp_path / "encounters").iterdir())  # nothing written before it is due
+    first = [next(plan.jobs), next(plan.jobs)]
+    assert drawn == [0] and [j.arm for j in first] == ["swerve", "no-vo"]
+    assert [f.name for f in (tmp_path / "encounters").iterdir()] == ["tiny-s4-000000.yaml"]
+    rest = list(plan.jobs)
+    assert drawn == [0, 1, 2, 3] and len(rest) == 6
+    eager, _ = plan_jobs(CampaignSpec(tmp_path / "b", spec.arms, model_path=TINY, count=4, seed=4))
+    assert [(j.key, j.scenario_text, j.run_seed) for j in first + rest] == [
+        (j.key, j.scenario_text, j.run_seed) for j in eager
+    ]
+    with RowFile(tmp_path / "rows.jsonl").open() as sink:  # encounters 0 and 2 done, 1 half
+        for j in first + rest:
+            if j.index in (0, 2) or (j.index == 1 and j.arm == "swerve"):
+                sink.write({"encounter": j.encounter, "arm": j.arm, "error": None})
+    drawn.clear()
+    again = plan_campaign(spec, resume=True)
+    assert (again.done, again.total) == (5, 8)
+    assert [(j.index, j.arm) for j in again.jobs] == [(1, "no-vo"), (3, "swerve"), (3, "no-vo")]
+    assert drawn == [1, 3]  # the finished ones are not drawn again
 
 
 def test_scenarios_option_takes_files_and_directories(tmp_path):
