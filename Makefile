@@ -11,7 +11,8 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	# the Ray extra too: the suite tests the Ray backend on a local Ray
+	$(BIN)/python -m pip install --quiet -e '.[test,ray]'
 	# MAVProxy is a real client the tests check against. Its declared dependencies pull
 	# ~1.3 GB (opencv, vtk) that --non-interactive use never imports; pyserial (in the
 	# test extras) is all it needs beyond pymavlink.
