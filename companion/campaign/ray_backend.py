@@ -55,13 +55,8 @@ def run_ray(
     it = iter(jobs)  # batches taken as Ray has room for them: the jobs may be drawn lazily
     pending: list = []
     try:
-        more = True
-        while more or pending:
-            while more and len(pending) < limit:
-                batch = list(islice(it, batch_size))
-                if not batch:
-                    more = False
-                    break
+        while True:
+            while len(pending) < limit and (batch := list(islice(it, batch_size))):
                 pending.append(task.remote(batch))
             if not pending:
                 break
