@@ -23,7 +23,7 @@ from __future__ import annotations
 import json
 import sys
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -144,11 +144,12 @@ def _has_mission_file(text: str) -> bool:
 class CampaignPlan:
     """What is still to fly: ``jobs`` (an iterator: a model's encounters are drawn, and their
     files written, as the backend takes their jobs), ``done`` pairs already with a good row,
-    ``total`` pairs in all."""
+    ``total`` pairs in all, ``losses`` the done rows with a loss of separation, per arm."""
 
     jobs: Iterator[Job]
     done: int
     total: int
+    losses: dict[str, int] = field(default_factory=dict)
 
 
 def plan_campaign(spec: CampaignSpec, *, resume: bool = False) -> CampaignPlan:
@@ -171,7 +172,13 @@ def plan_campaign(spec: CampaignSpec, *, resume: bool = False) -> CampaignPlan:
     (out / "encounters").mkdir(parents=True, exist_ok=True)
     rows = RowFile(out / "rows.jsonl")
     rows.repair()
-    done = {(r["encounter"], r["arm"]) for r in rows.read() if not r.get("error")}
+    done: set[tuple[str, str]] = set()
+    lost: set[tuple[str, str]] = set()
+    for r in rows.read():
+        if not r.get("error"):
+            done.add((r["encounter"], r["arm"]))
+            if r.get("losses_of_separation"):
+                lost.add((r["encounter"], r["arm"]))
     meta = spec.as_json()
     if spec.scenarios:
         encounters = _scenario_encounters(spec)
@@ -191,6 +198,8 @@ def plan_campaign(spec: CampaignSpec, *, resume: bool = False) -> CampaignPlan:
     meta["encounters"] = len(ids)
     meta_path.write_text(json.dumps(meta, indent=2) + "\n")
     n_done = sum(1 for eid in ids for a in spec.arms if (eid, a) in done)
+    keep = set(ids)
+    losses = {a: sum(1 for e, arm in lost if arm == a and e in keep) for a in spec.arms}
 
     def jobs() -> Iterator[Job]:
         for eid, seed, index, text, desc, name in source:
@@ -210,7 +219,7 @@ def plan_campaign(spec: CampaignSpec, *, resume: bool = False) -> CampaignPlan:
                         desc,
                     )
 
-    return CampaignPlan(jobs(), n_done, len(ids) * len(spec.arms))
+    return CampaignPlan(jobs(), n_done, len(ids) * len(spec.arms), losses)
 
 
 def plan_jobs(spec: CampaignSpec, *, resume: bool = False) -> tuple[list[Job], int]:
@@ -268,7 +277,7 @@ def run_campaign(
     plan = plan_campaign(spec, resume=resume)
     jobs = plan.jobs
     bar = _progress(plan.total, plan.done, quiet)
-    losses = {a: 0 for a in spec.arms}
+    losses = dict(plan.losses)  # a resume's tally starts from the rows already there
     written = 0
     rows = RowFile(spec.out_dir / "rows.jsonl")
 

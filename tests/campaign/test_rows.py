@@ -41,10 +41,20 @@ def test_plan_writes_encounters_and_resume_skips_finished_pairs(tmp_path):
     with RowFile(tmp_path / "rows.jsonl").open() as sink:
         sink.write({"encounter": jobs[0].encounter, "arm": jobs[0].arm, "error": None})
         sink.write({"encounter": jobs[1].encounter, "arm": jobs[1].arm, "error": "boom"})
+        sink.write(
+            {
+                "encounter": jobs[2].encounter,
+                "arm": jobs[2].arm,
+                "error": None,
+                "losses_of_separation": 1,
+            }
+        )
     with pytest.raises(CampaignError, match="--resume"):
         plan_jobs(spec)
     again, done = plan_jobs(spec, resume=True)
-    assert done == 1 and [j.key for j in again] == [j.key for j in jobs[1:]]
+    assert done == 2 and [j.key for j in again] == [j.key for j in jobs[1:2] + jobs[3:]]
+    # a resume's progress tally starts from the losses already on file, not from zero
+    assert plan_campaign(spec, resume=True).losses == {jobs[2].arm: 1, jobs[3].arm: 0}
     other = CampaignSpec(tmp_path, ("swerve",), model_path=TINY, count=3, seed=5)
     with pytest.raises(CampaignError, match="different seed"):
         plan_jobs(other, resume=True)
