@@ -78,13 +78,15 @@ class Home:
 @dataclass(frozen=True)
 class Event:
     """Something the sim must tell the world: kind "statustext" (severity, text),
-    "mission_current" (seq), "item_reached" (seq), "mode_change" (mode name)."""
+    "mission_current" (seq), "item_reached" (seq), "mode_change" (mode name),
+    "offboard_loss" (PX4: ``ref_s`` the vehicle time of the last setpoint received)."""
 
     kind: str
     t_s: float
     seq: int = 0
     severity: int = _C.MAV_SEVERITY_INFO
     text: str = ""
+    ref_s: float | None = None
 
 
 @dataclass(frozen=True)

@@ -613,6 +613,7 @@ class Px4Autopilot(Autopilot):
         recent = self.offboard.recent(now_s, self._loss_t())
         if self.mode == OFFBOARD and not recent:
             self.failsafe = True
+            self._events.append(Event("offboard_loss", now_s, ref_s=self.offboard.last_s))
             self._text("Failsafe activated", _C.MAV_SEVERITY_CRITICAL)
             self._switch(self.offboard_loss_mode())
         elif self.failsafe and recent:

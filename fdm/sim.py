@@ -426,6 +426,8 @@ class Sitl:
                 self._broadcast(self.telemetry.heartbeat(event.t_s, self.state, self.autopilot))
                 if self.truth is not None:
                     self.truth.write_event(event.t_s, "mode_change", mode=event.text)
+            elif event.kind == "offboard_loss" and self.truth is not None:
+                self.truth.write_event(event.t_s, "offboard_loss", last_setpoint_s=event.ref_s)
 
     # ------------------------------------------------------------------ stepping
 

@@ -278,6 +278,10 @@ def test_offboard_loss_engages_at_com_of_loss_t_of_vehicle_time(overrides, actio
     events = ap.drain_events()
     assert [e.text for e in events if e.kind == "statustext"] == ["Failsafe activated"]
     assert [e.text for e in events if e.kind == "mode_change"] == [action]
+    # the loss, with the vehicle time of the last setpoint taken (for the truth log)
+    assert [(e.t_s, e.ref_s) for e in events if e.kind == "offboard_loss"] == [
+        (pytest.approx(last + loss_t, abs=1e-6), last)
+    ]
     assert ap.heartbeat_fields()[3] == M.MAV_STATE_CRITICAL
 
 

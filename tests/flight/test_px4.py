@@ -110,18 +110,25 @@ def kill_in_offboard(tmp_path, params: tuple[str, ...]) -> dict:
 
 def assert_failsafe(run: dict, loss_t_s: float, failsafe_mode: str) -> float:
     """The failsafe engaged ``loss_t_s`` after the last setpoint, into ``failsafe_mode``, and
-    the restarted companion took OFFBOARD back; returns the failsafe's delay."""
+    the restarted companion took OFFBOARD back; returns the failsafe's delay and time."""
     log, ctx = run["log"], run["result"]["context"]
     t_kill, t_restart = run["kill"][0]["t_s"], run["kill"][1]["t_s"]
     assert t_kill - 0.5 <= run["last_sp"] <= t_kill + 0.3, ctx
+    # the SITL's own record of the last setpoint it took (vehicle time): the companion's
+    # time_boot_ms stamp on it is its estimate of vehicle time, which lags on a loaded host
+    loss = [e for e in log.events if e["what"] == "offboard_loss"]
+    assert len(loss) >= 1, log.events
+    last_taken = loss[0]["last_setpoint_s"]
+    assert abs(last_taken - run["last_sp"]) <= 0.5, (last_taken, run["last_sp"])
     changes = mode_changes(log)
-    after = [(t, m) for t, m in changes if t > run["last_sp"]]
+    after = [(t, m) for t, m in changes if t > last_taken]
     assert after[0][1] == failsafe_mode, changes
-    delay = after[0][0] - run["last_sp"]
+    assert after[0][0] == pytest.approx(loss[0]["t_s"]), (loss, changes)
+    delay = after[0][0] - last_taken
     # the SITL's failsafe check and the truth log run at >= 10 Hz on vehicle time
     assert loss_t_s - 0.05 <= delay <= loss_t_s + 0.25, (delay, changes)
     # OFFBOARD up to the failsafe, the failsafe mode from then to the restart
-    alone = (log.t_s > run["last_sp"]) & (log.t_s < t_restart)
+    alone = (log.t_s > last_taken) & (log.t_s < t_restart)
     before = alone & (log.t_s < after[0][0] - 0.05)
     assert {m for m, a in zip(log.modes, before, strict=True) if a} <= {"OFFBOARD"}
     during = alone & (log.t_s > after[0][0] + 0.05)
@@ -130,7 +137,7 @@ def assert_failsafe(run: dict, loss_t_s: float, failsafe_mode: str) -> float:
     assert after[1][1] == "OFFBOARD" and after[1][0] > t_restart, changes
     assert run["summary"]["mission_complete"], ctx
     assert run["summary"]["nfz_incursions"] == 0 and run["summary"]["losses_of_separation"] == 0
-    return delay
+    return delay, after[0][0]
 
 
 def fitted_centre(points: np.ndarray) -> np.ndarray:
@@ -145,9 +152,8 @@ def test_companion_killed_in_offboard_px4_returns_after_com_of_loss_t(tmp_path):
     # defaults: COM_OF_LOSS_T 1 s; COM_OBL_RC_ACT 0 (Position) needs RC, which the SITL has
     # not: PX4 takes NAV_RCL_ACT's action, Return (its default)
     run = kill_in_offboard(tmp_path, ())
-    delay = assert_failsafe(run, 1.0, "RTL")
+    delay, t_fs = assert_failsafe(run, 1.0, "RTL")
     log = run["log"]
-    t_fs = run["last_sp"] + delay
     # returning: heading for home (the scenario's start, the origin) from the failsafe on
     own = log.own_ned[:, :2]
     dist_home = np.hypot(own[:, 0], own[:, 1])
@@ -171,11 +177,10 @@ def test_companion_killed_in_offboard_px4_returns_after_com_of_loss_t(tmp_path):
 
 def test_companion_killed_in_offboard_px4_holds_when_configured(tmp_path):
     run = kill_in_offboard(tmp_path, ("COM_OF_LOSS_T=2", "COM_OBL_RC_ACT=5"))
-    delay = assert_failsafe(run, 2.0, "HOLD")
+    delay, t_fs = assert_failsafe(run, 2.0, "HOLD")
     fly_log = (run["result"]["out"] / "fly.log").read_text()
     assert "PX4 offboard-loss failsafe: after 2 s without setpoints -> Hold" in fly_log
     log = run["log"]
-    t_fs = run["last_sp"] + delay
     t_restart = run["kill"][1]["t_s"]
     # holding: circling about one point within the loiter radius (NAV_LOITER_RAD 80 m)
     window = (log.t_s > t_fs + 10.0) & (log.t_s < t_restart)
