@@ -24,8 +24,12 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/swerve demo --out demo-out
 
+# the suite runs on TEST_WORKERS processes (pytest-xdist; a test file stays on one worker, so
+# its module fixtures run once); TEST_WORKERS=0 runs it in this process
+TEST_WORKERS ?= 2
+
 test: $(STAMP) lint
-	$(BIN)/python -m pytest -q --durations=25
+	$(BIN)/python -m pytest -q --durations=25 -n $(TEST_WORKERS) --dist loadfile
 
 check: $(STAMP) lint
 	$(BIN)/python -m pytest -q -m "not flight and not slow"
