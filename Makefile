@@ -1,6 +1,7 @@
 # Two commands do all the set-up: `make demo` and `make test`. `make check` is the quick tier
-# for the inner loop: lint and every test but the `flight` and `slow` ones (under 2 minutes);
-# `make test` is the whole suite, as CI runs it (it lists its 25 slowest tests at the end).
+# for the inner loop: lint and every test but the `flight` and `slow` ones (about 3 minutes here);
+# `make test` is the whole suite, as CI runs it (it lists its 25 slowest tests at the end). Both
+# run on TEST_WORKERS pytest-xdist workers (below).
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -32,7 +33,7 @@ test: $(STAMP) lint
 	$(BIN)/python -m pytest -q --durations=25 -n $(TEST_WORKERS) --dist loadfile
 
 check: $(STAMP) lint
-	$(BIN)/python -m pytest -q -m "not flight and not slow"
+	$(BIN)/python -m pytest -q -m "not flight and not slow" -n $(TEST_WORKERS) --dist loadfile
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
