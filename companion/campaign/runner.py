@@ -198,8 +198,10 @@ def plan_campaign(spec: CampaignSpec, *, resume: bool = False) -> CampaignPlan:
     meta["encounters"] = len(ids)
     meta_path.write_text(json.dumps(meta, indent=2) + "\n")
     n_done = sum(1 for eid in ids for a in spec.arms if (eid, a) in done)
-    keep = set(ids)
-    losses = {a: sum(1 for e, arm in lost if arm == a and e in keep) for a in spec.arms}
+    keep, losses = set(ids), dict.fromkeys(spec.arms, 0)
+    for eid, arm in lost:  # one pass; rows of other encounters or arms are not counted
+        if eid in keep and arm in losses:
+            losses[arm] += 1
 
     def jobs() -> Iterator[Job]:
         for eid, seed, index, text, desc, name in source:

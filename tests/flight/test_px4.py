@@ -108,7 +108,7 @@ def kill_in_offboard(tmp_path, params: tuple[str, ...]) -> dict:
             "origin": load_scenario(path).origin}  # fmt: skip
 
 
-def assert_failsafe(run: dict, loss_t_s: float, failsafe_mode: str) -> float:
+def assert_failsafe(run: dict, loss_t_s: float, failsafe_mode: str) -> tuple[float, float]:
     """The failsafe engaged ``loss_t_s`` after the last setpoint, into ``failsafe_mode``, and
     the restarted companion took OFFBOARD back; returns the failsafe's delay and time."""
     log, ctx = run["log"], run["result"]["context"]
