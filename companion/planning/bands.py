@@ -16,6 +16,13 @@ turns right); when every track conflicts, the one whose smallest predicted separ
 largest. The optimiser's search around the current curve only explores near it; this is the
 wider candidate the planner falls back on (and searches around) when that search stays
 infeasible.
+
+No-fly zones (DAIDALUS has none; the planner's g1 does): a track whose turn and hold --
+until the last intruder's closest approach on it, + 2 s, as the bands' curve holds it --
+come within the zone's hard clearance (or, from a start already closer, close in further)
+conflicts too, and when every track conflicts the least bad is taken among the tracks that
+keep clear of the zones. Otherwise the resolution could be a turn into a zone: a curve that
+g1 rejects, so that the rescue and the separation-first step had nothing to fly.
 """
 
 from __future__ import annotations
@@ -28,6 +35,7 @@ from numba import njit
 from companion.planning.initial_path import DEGREE, kept_start
 from companion.planning.nurbs import NurbsCurve
 from companion.planning.problem import Intruders, PlanningLimits
+from mission.zones import ZoneSet
 
 __all__ = ["BAND_STEP_DEG", "resolution", "band_curve", "dubins_points"]
 
@@ -117,11 +125,55 @@ def _own_paths(p0, psi0, delta, v, omega, t):
     return np.stack([xn, xe], axis=-1)
 
 
+def _hold_times(own: np.ndarray, q: np.ndarray, t: np.ndarray, t_turn: np.ndarray) -> np.ndarray:
+    """How long each track of ``own`` (A, T, 2) is held: until the last intruder's (q: T, I,
+    2) closest approach on it, or the end of the turn onto it (``t_turn``, (A,)), + 2 s."""
+    if q.shape[1] == 0:
+        return t_turn + 2.0
+    dist = np.linalg.norm(own[:, :, None, :] - q[None, :, :, :], axis=-1)  # (A, T, I)
+    return np.maximum(t[np.argmin(dist, axis=1)].max(axis=1), t_turn) + 2.0
+
+
+def _zone_clear(
+    p0: np.ndarray,
+    psi0: float,
+    delta: np.ndarray,
+    v: float,
+    omega: float,
+    t: np.ndarray,
+    q: np.ndarray,
+    zones: ZoneSet,
+    clear_m: float,
+) -> np.ndarray | None:
+    """Per track (A,): whether turning onto it and holding it for as long as the resolution
+    would (:func:`_hold_times`) keeps ``clear_m`` from every zone -- or, from a start already
+    closer than that, does not close in further. None when no zone is within reach of the
+    look-ahead (every track clear)."""
+    reach = v * float(t[-1]) + clear_m
+    if len(zones) == 0 or not zones.near(p0[None, :], reach):
+        return None
+    own = _own_paths(p0, psi0, delta, v, omega, t)  # (A, T, 2)
+    hold = _hold_times(own, q, t, np.abs(delta) / omega)
+    d = zones.signed_distance(own, within_m=clear_m + 1.0)  # (A, T)
+    d = np.where(t[None, :] <= hold[:, None], d, np.inf)
+    need = min(clear_m, float(zones.signed_distance(p0[None, :])[0]))
+    return d.min(axis=1) >= need
+
+
 def resolution(
-    p0: np.ndarray, psi0: float, intr: Intruders, lim: PlanningLimits, lookahead_s: float
+    p0: np.ndarray,
+    psi0: float,
+    intr: Intruders,
+    lim: PlanningLimits,
+    lookahead_s: float,
+    zones: ZoneSet | None = None,
+    zone_clear_m: float = 0.0,
 ) -> tuple[float, float, bool]:
     """(resolution track (rad), time to hold it before turning for the goal (s), whether it
-    is conflict-free) for the ownship at ``p0`` on course ``psi0`` (module docstring)."""
+    is conflict-free) for the ownship at ``p0`` on course ``psi0`` (module docstring). With
+    ``zones``, a track whose turn and hold come within ``zone_clear_m`` of a zone is not
+    conflict-free either; when no track is, the largest traffic margin is taken among the
+    tracks that keep clear of the zones (among all of them if none does)."""
     deg = np.arange(-180.0, 180.0 + 1e-9, BAND_STEP_DEG)
     delta = np.radians(deg)
     v = lim.airspeed_m_s
@@ -134,10 +186,18 @@ def resolution(
         float(p0[0]), float(p0[1]), float(psi0), delta, float(v), float(omega), t, q, radius
     )  # (A,): the smallest predicted clearance on each track
     free = margin >= 0.0
+    clear = None
+    if zones is not None:
+        clear = _zone_clear(p0, float(psi0), delta, float(v), float(omega), t, q, zones,
+                            float(zone_clear_m))  # fmt: skip
+    if clear is not None:
+        free &= clear
     # nearest the current course; a right turn (delta > 0) first on ties
     order = np.lexsort((-np.sign(delta), np.abs(delta)))
     if free.any():
         a = int(order[np.argmax(free[order])])
+    elif clear is not None and clear.any():
+        a = int(np.argmax(np.where(clear, margin, -np.inf)))
     else:
         a = int(np.argmax(margin))
     # hold the track until every intruder's closest approach on it has passed

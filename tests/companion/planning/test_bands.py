@@ -4,9 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from companion.planning.bands import START_M, _short_start, band_curve, dubins_points, resolution
+from companion.planning.bands import (
+    START_M,
+    _own_paths,
+    _short_start,
+    band_curve,
+    dubins_points,
+    resolution,
+)
 from companion.planning.nurbs import NurbsCurve
 from companion.planning.problem import Intruders, PlanningLimits
+from mission.zones import ZoneSet
 
 
 def test_dubins_points_reach_the_end_pose_at_the_step_and_radius():
@@ -33,6 +41,38 @@ def test_head_on_resolves_with_a_right_turn_and_a_blocked_sky_with_the_least_bad
     boxed = Intruders(ring, -ring / 300.0 * 20.0, np.full(24, 75.0))  # all closing in on us
     _, _, free = resolution(np.zeros(2), 0.0, boxed, lim, 30.0)
     assert not free
+
+
+def test_a_zone_on_the_right_turns_the_head_on_resolution_left():
+    lim = PlanningLimits()
+    head_on = Intruders(np.array([[800.0, 0.0]]), np.array([[-23.0, 0.0]]), np.array([75.0]))
+    clear = lim.zone_hard_clearance_m
+    right, hold_r, _ = resolution(np.zeros(2), 0.0, head_on, lim, 30.0)
+    # a zone whose edge lies 100 m east of the course, from 100 m to 500 m on
+    wall = ZoneSet.from_specs([("polygon", [(100, 100), (500, 100), (500, 400), (100, 400)])])
+    track, hold, free = resolution(np.zeros(2), 0.0, head_on, lim, 30.0, wall, clear)
+    assert free and -np.pi / 2 < track < 0.0  # left of north: the right is walled off
+    # the track it holds keeps the clearance; the right turn it would have taken did not
+    v, omega = lim.airspeed_m_s, lim.airspeed_m_s * lim.kappa_plan_per_m
+    t = np.arange(0.0, 30.0 + 1e-9, 0.25)
+    for trk, h, ok in ((track, hold, True), (right, hold_r, False)):
+        own = _own_paths(np.zeros(2), 0.0, np.array([trk]), v, omega, t)[0][t <= h]
+        assert (wall.signed_distance(own).min() >= clear) == ok
+    # a zone out of reach of the look-ahead changes nothing
+    far = ZoneSet.from_specs([("circle", 0.0, 5000.0, 100.0)])
+    assert resolution(np.zeros(2), 0.0, head_on, lim, 30.0, far, clear) == (right, hold_r, True)
+
+
+def test_when_every_track_that_keeps_off_the_zones_conflicts_the_least_bad_of_them():
+    lim = PlanningLimits()
+    ring = np.array([[300.0 * np.cos(a), 300.0 * np.sin(a)] for a in np.linspace(0, 6.2, 24)])
+    boxed = Intruders(ring, -ring / 300.0 * 20.0, np.full(24, 75.0))
+    least_bad, _, _ = resolution(np.zeros(2), 0.0, boxed, lim, 30.0)
+    assert np.sin(least_bad) > 0.0  # a turn to the right, then
+    # a zone 15 m to the right, closer than the clearance: no track may close in on it
+    east = ZoneSet.from_specs([("polygon", [(-600, 15), (600, 15), (600, 700), (-600, 700)])])
+    track, _, free = resolution(np.zeros(2), 0.0, boxed, lim, 30.0, east, 25.0)
+    assert not free and np.sin(track) <= 0.0
 
 
 def test_the_bands_curve_keeps_a_short_start_and_the_cut_continuous():
