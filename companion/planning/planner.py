@@ -51,8 +51,8 @@ One step (the paper's deliberative loop), each part in its own module:
    which the plain replanner of VO off does not): a step that still ends infeasible with
    traffic in view (the search stayed infeasible, or the base had no freedom) asks the bands
    (:mod:`companion.planning.bands`) for a way out: the curve that turns onto the
-   conflict-free track nearest the current course (clear of the zones too), holds it and
-   turns back for the goal. It is
+   conflict-free track nearest the current course (clear of the zones too, ``band_zones``),
+   holds it and turns back for the goal. It is
    flown as it is when it satisfies every constraint ("band_resolution"); otherwise, when it
    violates less than the best so far, LSHADE-COP runs around it too, and its result is taken
    when feasible or a best effort violating less than the first search's ("band_base"). The
@@ -139,6 +139,7 @@ class PlannerConfig:
     clear_improve_every: int = 4  # improvement steps while the direct path is clear: every
     # n-th searches (acceptance rule 2b on the others; 1: all, as before)
     span: bool = True  # near a waypoint with a conflict past it, plan through it (step 2b)
+    band_zones: bool = True  # the bands' tracks keep clear of the zones too (step 5)
     separation_first: bool = True  # a step still infeasible whose curve would lose
     # separation flies the candidate that keeps the most (step 6)
 
@@ -296,8 +297,9 @@ class Planner:
         tan = cp[1] - cp[0]
         psi0 = float(np.arctan2(tan[1], tan[0]))
         lim = self.limits
+        zones = self.zones if self.config.band_zones else None
         track, hold, _ = resolution(cp[0], psi0, intr, lim, self.config.band_lookahead_s,
-                                    self.zones, lim.zone_hard_clearance_m)  # fmt: skip
+                                    zones, lim.zone_hard_clearance_m)  # fmt: skip
         prog = self.progress
         goal, yaw = prog.goal_pose if prog.via is None else prog.via_pose
         curve = band_curve(tail, track, hold, goal, yaw, self.limits, intr)

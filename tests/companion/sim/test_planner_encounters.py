@@ -1,4 +1,4 @@
-"""Five encounters of the default campaign model that showed a planner or guidance failure,
+"""Seven encounters of the default campaign model that showed a planner or guidance failure,
 flown in the kinematic closed loop with and without the fix (each fails without it).
 
 All are the campaign's own files (``swerve campaign run --seed 0``, encounters 15, 125, 829
@@ -31,6 +31,11 @@ and 953; ``--seed 3``, encounter 608), flown with the campaign's planner seed fo
   beyond it counts as feasible until the cut brings it inside, and here it came too late:
   a 12 m pass 4.5 s after waypoint 1. ``PlanningLimits.vo_whole_path`` checks the whole
   curve. (Traced: seed 3's 369, in the README.)
+- ``default-s4-000655`` and ``default-s4-000894`` (``--seed 4``): one leg between two zones,
+  two to four intruders, a conflict from the first seconds. The direction bands ignored the
+  zones, and their way out was a turn towards one, which g1 rejects: the rescue and the
+  separation-first step had nothing zone-clear to fly (33 m and 36 m passes).
+  ``PlannerConfig.band_zones`` keeps the bands' tracks clear of the zones.
 """
 
 from __future__ import annotations
@@ -105,5 +110,15 @@ def test_the_vo_over_the_whole_path_sees_a_conflict_beyond_the_horizon_in_time()
     edge = _fly(608, limits=dict(vo_whole_path=False), seed=3)  # VO within 460 m of path
     assert edge.losses_of_separation >= 1, edge.min_separation_m
     shipped = _fly(608, seed=3)
+    assert shipped.losses_of_separation == 0, shipped.min_separation_m
+    assert shipped.mission_complete and shipped.summary["nfz_incursions"] == 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("index", [655, 894])
+def test_the_bands_way_out_keeps_clear_of_the_zones(index):
+    blind = _fly(index, seed=4, band_zones=False)  # the bands as if there were no zones
+    assert blind.losses_of_separation >= 1, blind.min_separation_m
+    shipped = _fly(index, seed=4)
     assert shipped.losses_of_separation == 0, shipped.min_separation_m
     assert shipped.mission_complete and shipped.summary["nfz_incursions"] == 0
