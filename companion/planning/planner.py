@@ -21,6 +21,14 @@ One step (the paper's deliberative loop), each part in its own module:
    optimisation with its first three control points fixed (position, tangent and curvature
    continuous at the cut);
 2. traffic: the intruders in view, predicted to the cut time;
+2a. a waypoint reached (``advance_reached``, on by default): when the waypoint the current
+   curve still flies through already counts as reached (within its acceptance radius),
+   there is a leg after it, and the current curve conflicts with the traffic, the rest of
+   the way to it is dropped: the current curve becomes a fresh direct one from the aircraft
+   to the next waypoint ("advanced_reached", by
+   :meth:`~companion.planning.progress.MissionProgress.rejoin`). Otherwise the last ~50 m
+   to the point itself, on its yaw, are a curve too short to change ("no_freedom") for
+   about two seconds, taken at the moment an intruder crossing there is closest;
 2b. span (``span``, on by default): when the current curve is a leg's last airspeed x
    horizon_s or less, there is a next leg, the current curve passes the traffic check and
    the two as one curve (:meth:`~companion.planning.progress.MissionProgress.span`) do not,
@@ -140,6 +148,8 @@ class PlannerConfig:
     # n-th searches (acceptance rule 2b on the others; 1: all, as before)
     span: bool = True  # near a waypoint with a conflict past it, plan through it (step 2b)
     band_zones: bool = True  # the bands' tracks keep clear of the zones too (step 5)
+    advance_reached: bool = True  # a waypoint reached, the curve through it conflicting:
+    # plan for the next one from the aircraft (step 2a)
     separation_first: bool = True  # a step still infeasible whose curve would lose
     # separation flies the candidate that keeps the most (step 6)
 
@@ -392,6 +402,19 @@ class Planner:
         if prog.tail is None:
             return self._result(now, t0, flags, changed=True)
         intr = intruders_at_cut(tracks, pos, now, now + cfg.replan_period_s, lim, flags)
+        if (
+            cfg.advance_reached
+            and len(intr)
+            and prog.through_reached()
+            and np.hypot(state.vn_m_s, state.ve_m_s) > 1.0
+            and not traffic_ok(prog.table, intr, lim)[0]
+        ):  # the waypoint counts already: go on for the next one from here
+            course = float(np.arctan2(state.ve_m_s, state.vn_m_s))
+            prog.rejoin(pos, course, lim.min_turn_radius_m, flags)
+            flags.add("advanced_reached")
+            prog.cut(pos, lim.airspeed_m_s * cfg.replan_period_s, flags)
+            if prog.tail is None:
+                return self._result(now, t0, flags, changed=True)
         if (
             cfg.span
             and len(intr)

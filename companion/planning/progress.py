@@ -433,6 +433,16 @@ class MissionProgress:
         if head:
             self.head = tuple(head)
 
+    def through_reached(self) -> bool:
+        """Has the waypoint the current curve still has to fly through (the leg's goal, or
+        the spanned ``via``) counted as reached already, with a leg after it?"""
+        through = self.leg + 1 if self.via is None else self.via
+        return (
+            self.tail is not None
+            and not self.rejoining
+            and through < self.next_waypoint < len(self.waypoints)
+        )
+
     def can_span(self, max_length_m: float) -> bool:
         """Is the current curve a leg's last ``max_length_m`` or less, with a next leg to
         :meth:`span` into?"""

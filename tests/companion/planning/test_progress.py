@@ -233,3 +233,30 @@ def test_a_rejoin_while_spanned_aims_at_the_waypoint_passed_through():
     p.span(*p.spanned(), set())
     p.rejoin(np.array([800.0, 300.0]), 0.0, 100.0, set())
     assert p.via is None and p.leg == 0 and np.allclose(p.tail.evaluate(1.0)[:2], [1000, 0])
+
+
+def test_through_reached_once_the_waypoint_the_curve_flies_through_counts():
+    p = _progress()
+    flags: set[str] = set()
+    p.cut(np.array([900.0, 0.0]), 2.3, flags)
+    p.update_reached(np.array([900.0, 0.0]), flags)
+    assert not p.through_reached()  # 100 m short of waypoint 1
+    p.cut(np.array([960.0, 0.0]), 2.3, flags)
+    p.update_reached(np.array([960.0, 0.0]), flags)  # within its 50 m
+    assert p.leg == 0 and p.next_waypoint == 2 and p.through_reached()
+    p.rejoin(np.array([960.0, 0.0]), 0.0, 100.0, flags)  # what the planner then does
+    assert p.leg == 1 and not p.through_reached()
+    assert np.allclose(p.tail.evaluate(1.0)[:2], [1000, 800])
+    # spanned: the via waypoint is the one flown through
+    q = _progress()
+    for north in range(0, 701, 100):
+        q.cut(np.array([float(north), 0.0]), 2.3, set())
+    q.span(*q.spanned(), set())
+    assert not q.through_reached()
+    q.update_reached(np.array([970.0, 20.0]), set())
+    assert q.next_waypoint == 2 and q.through_reached()
+    # the last waypoint reached is the mission's end, not a waypoint to fly on from
+    last = _progress()
+    last.leg, last.next_waypoint = 1, 2
+    last.update_reached(np.array([1000.0, 790.0]), set())
+    assert last.mission_complete and not last.through_reached()

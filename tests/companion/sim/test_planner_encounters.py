@@ -1,4 +1,4 @@
-"""Seven encounters of the default campaign model that showed a planner or guidance failure,
+"""Nine encounters of the default campaign model that showed a planner or guidance failure,
 flown in the kinematic closed loop with and without the fix (each fails without it).
 
 All are the campaign's own files (``swerve campaign run --seed 0``, encounters 15, 125, 829
@@ -36,6 +36,11 @@ and 953; ``--seed 3``, encounter 608), flown with the campaign's planner seed fo
   zones, and their way out was a turn towards one, which g1 rejects: the rescue and the
   separation-first step had nothing zone-clear to fly (33 m and 36 m passes).
   ``PlannerConfig.band_zones`` keeps the bands' tracks clear of the zones.
+- ``default-s4-000440`` and ``default-s4-001184``: an intruder crossing close to a waypoint,
+  the closest approach 4-6 s after it (41 m and 13 m). The waypoint counted (within its
+  50 m) two seconds before the aircraft got to the point itself, and for those two seconds
+  the curve to it was too short to change. ``PlannerConfig.advance_reached`` drops the rest
+  of the way to a waypoint reached when the curve through it conflicts.
 """
 
 from __future__ import annotations
@@ -120,5 +125,17 @@ def test_the_bands_way_out_keeps_clear_of_the_zones(index):
     blind = _fly(index, seed=4, band_zones=False)  # the bands as if there were no zones
     assert blind.losses_of_separation >= 1, blind.min_separation_m
     shipped = _fly(index, seed=4)
+    assert shipped.losses_of_separation == 0, shipped.min_separation_m
+    assert shipped.mission_complete and shipped.summary["nfz_incursions"] == 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("index", [440, 1184])
+def test_a_waypoint_reached_is_not_flown_to_into_a_conflict(index):
+    to_the_point = _fly(index, seed=4, advance_reached=False)
+    assert to_the_point.losses_of_separation >= 1, to_the_point.min_separation_m
+    assert "advanced_reached" not in to_the_point.flags
+    shipped = _fly(index, seed=4)
+    assert shipped.flags.get("advanced_reached", 0) >= 1
     assert shipped.losses_of_separation == 0, shipped.min_separation_m
     assert shipped.mission_complete and shipped.summary["nfz_incursions"] == 0
