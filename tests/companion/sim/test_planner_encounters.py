@@ -9,6 +9,7 @@ and 953; ``--seed 3``, encounter 608), flown with the campaign's planner seed fo
   waypoint 1. Each leg planned on its own, every replan near the waypoint saw a clear curve
   up to it and the conflict only once the cut was on leg 2, with too little of it left to turn
   (32 m at the closest, R_safe 50 m). ``PlannerConfig.span`` plans through the waypoint.
+  (``advance_reached`` alone keeps it too, so "without" turns that off as well.)
 - ``default-s0-000125``: one intruder crossing leg 2 at 38 m/s, seen 46 s ahead. The search
   stayed infeasible for 26 s and the curves it ranked best by summed VO violation kept
   flying a 42-45 m pass. ``PlannerConfig.separation_first`` flies the candidate that keeps
@@ -66,7 +67,7 @@ def _fly(index: int, limits: dict | None = None, seed: int = 0, **changes):
     return run_scenario(sc, arm="swerve", seed=run_seed(seed, index), config=config)
 
 
-FIXES = ("span", "separation_first")
+FIXES = ("span", "separation_first", "advance_reached")  # off in "the planner without them"
 
 
 @pytest.mark.slow
