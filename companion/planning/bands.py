@@ -201,10 +201,8 @@ def resolution(
     else:
         a = int(np.argmax(margin))
     # hold the track until every intruder's closest approach on it has passed
-    own = _own_paths(p0, float(psi0), delta[a : a + 1], v, omega, t)[0]  # (T, 2)
-    k_cpa = np.argmin(np.linalg.norm(own[:, None, :] - q, axis=-1), axis=0)  # (I,)
-    t_turn = abs(delta[a]) / omega
-    hold = float(max(t[k_cpa].max() if k_cpa.size else 0.0, t_turn) + 2.0)
+    own = _own_paths(p0, float(psi0), delta[a : a + 1], v, omega, t)  # (1, T, 2)
+    hold = float(_hold_times(own, q, t, np.abs(delta[a : a + 1]) / omega)[0])
     return float(psi0 + delta[a]), min(hold, lookahead_s), bool(free[a])
 
 
