@@ -1,12 +1,23 @@
 """``swerve bench campaign``: encounters per minute per core, per arm, in the kinematic loop.
 
-Input: a list of scenarios (``mission.scenario_types.Scenario``; :func:`measure` takes any list,
-e.g. encounters drawn from a campaign's model) and the arms. The default sample
-(:func:`default_sample`) is fixed: the built-in scenarios, the ``companion.sim.scenarios``
-synthetic encounters as scenarios, and :data:`RANDOM_COUNT` seeded random collision-course
-encounters (:func:`random_encounter`: 1-4 intruders meeting the nominal fly-by path where the
-aircraft will be, any approach angle, 15-45 m/s, one or two legs with a turn up to 100 deg,
-no zones) -- the stand-in for the campaign's encounter model until it is pointed at one.
+Input: a list of scenarios (``mission.scenario_types.Scenario``; :func:`measure` takes any list)
+and the arms. Two samples are flown by default:
+
+- the **model sample** (:func:`model_sample`): the first :data:`MODEL_COUNT` encounters of
+  seed :data:`MODEL_SEED` of a campaign's encounter model (the shipped default model unless
+  ``--model`` names another), drawn and flown exactly as ``swerve campaign run`` flies them
+  (the scenario file's text parsed back, the planner seed ``run_seed(seed, index)``). These
+  are the encounters the issue's speed target is about ("10,000 encounters of the ``swerve``
+  arm"), so the result's ``target`` is judged on this sample;
+- the **fixed sample** (:func:`default_sample`): the built-in scenarios, the
+  ``companion.sim.scenarios`` synthetic encounters as scenarios, and :data:`RANDOM_COUNT`
+  seeded random collision-course encounters (:func:`random_encounter`: 1-4 intruders meeting
+  the nominal fly-by path where the aircraft will be, any approach angle, 15-45 m/s, one or two
+  legs with a turn up to 100 deg, no zones). Harder and longer than the model's typical
+  encounter (``crowded-20``, long built-ins); kept so that figures stay comparable with the
+  bench's history.
+
+``--scenarios FILE...`` flies the given files instead of both samples.
 Output: one JSON-able dict; ``describe`` renders it. Progress goes to stderr.
 
 Measured per arm, one process, one core, each encounter flown by every arm in turn (the first
@@ -38,6 +49,9 @@ HELP = "kinematic campaign speed: encounters per minute per core per arm (and th
 RANDOM_COUNT = 20
 RANDOM_SEED = 12
 QUICK_DURATION_S = 20.0
+#: the model sample: this many encounters of this seed (no campaign in the README uses it)
+MODEL_COUNT = 60
+MODEL_SEED = 100
 
 
 def _scenario(name, waypoints, traffic, zones=(), duration_s=200.0, altitude_m=120.0):
@@ -138,24 +152,48 @@ def default_sample(random_count: int = RANDOM_COUNT) -> list:
     return out
 
 
+def model_sample(
+    model_path: str | None = None, count: int = MODEL_COUNT, seed: int = MODEL_SEED
+) -> tuple[str, list, list[int]]:
+    """Encounters 0..count-1 of ``seed`` of the model at ``model_path`` (default: the shipped
+    default model) as a campaign flies them: the model's name, the scenarios parsed from the
+    encounter files' text, and the planner seed of each (``run_seed(seed, index)``)."""
+    from companion.campaign.runner import run_seed
+    from mission.encounter_model import default_model_path, load_model
+    from mission.encounters import draw_encounter
+    from mission.scenario import parse_scenario_text
+
+    model = load_model(model_path or default_model_path())
+    scenarios, seeds = [], []
+    for i in range(count):
+        e = draw_encounter(model, seed, i)
+        scenarios.append(parse_scenario_text(e.yaml(), f"encounters/{e.id}.yaml", None))
+        seeds.append(run_seed(seed, i))
+    return model.name, scenarios, seeds
+
+
 def measure(
     scenarios: Sequence[object],
     arms: Sequence[str] = ("swerve", "no-vo", "unmitigated", "ap-avoidance"),
     *,
     seed: int = 0,
+    seeds: Sequence[int] | None = None,
     progress: bool = True,
     **kw,
 ) -> dict:
     """Fly every scenario with every arm (``kw`` go to ``run_scenario``, e.g. ``dt_s`` or
-    ``duration_s``); per-arm speed and outcome figures and the per-encounter rows."""
+    ``duration_s``); per-arm speed and outcome figures and the per-encounter rows. The planner
+    seed is ``seeds[k]`` for scenario k when ``seeds`` is given, else ``seed`` for all."""
     from companion.sim.kinematic import run_scenario
 
+    if seeds is not None and len(seeds) != len(scenarios):
+        raise ValueError(f"{len(seeds)} seeds for {len(scenarios)} scenarios")
     rows_by_arm: dict[str, list] = {arm: [] for arm in arms}
     latencies: dict[str, list] = {arm: [] for arm in arms}
-    for sc in scenarios:  # each encounter with every arm in turn, as a campaign worker does
+    for k, sc in enumerate(scenarios):  # each encounter with every arm, as a campaign worker
         for arm in arms:
             c0, w0 = time.process_time(), time.perf_counter()
-            r = run_scenario(sc, arm=arm, seed=seed, **kw)
+            r = run_scenario(sc, arm=arm, seed=seed if seeds is None else seeds[k], **kw)
             cpu, wall = time.process_time() - c0, time.perf_counter() - w0
             s = r.summary
             latencies[arm].append(np.asarray(r.replan_ms, dtype=float))
@@ -207,44 +245,94 @@ def measure(
     return out
 
 
-def run(quick: bool = False, scenarios: Sequence[object] | None = None) -> dict:
-    """The bench: :func:`measure` on ``scenarios`` (default: :func:`default_sample`); quick:
-    two encounters, 20 s each (plumbing only)."""
-    kw = {}
-    if scenarios is None:
-        scenarios = default_sample(0 if quick else RANDOM_COUNT)
-    if quick:
-        scenarios = list(scenarios)[:2]
-        kw["duration_s"] = QUICK_DURATION_S
-    print(f"swerve bench campaign: {len(scenarios)} encounters x 4 arms", file=sys.stderr)
+def run(
+    quick: bool = False, scenarios: Sequence[object] | None = None, model: str | None = None
+) -> dict:
+    """The bench (module docstring): the model sample (``model``: a model file, default the
+    shipped one) and the fixed sample, or ``scenarios`` alone; quick: two model encounters and
+    one fixed one, 20 s each (plumbing only)."""
+    kw = {"duration_s": QUICK_DURATION_S} if quick else {}
     t0 = time.perf_counter()
-    arms = measure(scenarios, **kw)
-    return {
+    out: dict = {
         "bench": "campaign",
         "quick": quick,
-        "sample": [sc.name for sc in scenarios],
         "dt_s": 0.02,
         "clock": "frozen (evaluation budget bounds the optimiser)",
-        "arms": arms,
-        "wall_s": time.perf_counter() - t0,
-        "target": {"swerve_encounters_per_min_per_core": 10000 / 120 / 2},
+        "model": None,
+        "fixed_sample": None,
     }
+    if scenarios is not None:
+        scenarios = list(scenarios)[:2] if quick else list(scenarios)
+        print(f"swerve bench campaign: {len(scenarios)} encounters x 4 arms", file=sys.stderr)
+        out["sample"] = [sc.name for sc in scenarios]
+        out["arms"] = measure(scenarios, **kw)
+    else:
+        count = 2 if quick else MODEL_COUNT
+        name, drawn, seeds = model_sample(model, count, MODEL_SEED)
+        print(
+            f"swerve bench campaign: model sample, {count} encounters of seed {MODEL_SEED}"
+            " x 4 arms",
+            file=sys.stderr,
+        )
+        out["model"] = {
+            "path": str(model) if model else "default",
+            "name": name,
+            "seed": MODEL_SEED,
+            "count": count,
+        }
+        out["sample"] = [sc.name for sc in drawn]
+        out["arms"] = measure(drawn, seeds=seeds, **kw)
+        fixed = default_sample(0 if quick else RANDOM_COUNT)
+        fixed = fixed[:1] if quick else fixed
+        print(
+            f"swerve bench campaign: fixed sample, {len(fixed)} encounters x 4 arms",
+            file=sys.stderr,
+        )
+        out["fixed_sample"] = {"sample": [sc.name for sc in fixed], "arms": measure(fixed, **kw)}
+    out["wall_s"] = time.perf_counter() - t0
+    out["target"] = {
+        "swerve_encounters_per_min_per_core": 10000 / 120 / 2,
+        "judged_on": "given scenarios" if scenarios is not None else "model sample",
+    }
+    return out
 
 
-def describe(result: dict) -> str:
+def _table(title: str, arms: dict) -> list[str]:
     lines = [
-        f"swerve bench campaign: {len(result['sample'])} encounters per arm"
-        f" (kinematic, dt {result['dt_s']} s, frozen planner clock)",
+        title,
         f"{'arm':14s} {'enc/min/core':>12s} {'cpu s med':>9s} {'cpu s max':>9s}"
         f" {'sim s/cpu s':>11s} {'10k on 2 cores':>14s} {'LoS':>4s} {'min sep':>8s}",
     ]
-    for arm, a in result["arms"].items():
+    for arm, a in arms.items():
         sep = "-" if a["min_separation_m"] is None else f"{a['min_separation_m']:.1f}"
         lines.append(
             f"{arm:14s} {a['encounters_per_min_per_core']:12.1f} {a['cpu_s_median']:9.2f}"
             f" {a['cpu_s_max']:9.2f} {a['sim_s_per_cpu_s']:11.1f}"
             f" {a['hours_10000_on_2_cores']:12.2f} h {a['encounters_with_los']:4d} {sep:>8s}"
         )
-    t = result["target"]["swerve_encounters_per_min_per_core"]
-    lines.append(f"target: swerve >= {t:.1f} encounters/min/core (10,000 in 2 h on 2 cores)")
+    return lines
+
+
+def describe(result: dict) -> str:
+    head = f"(kinematic, dt {result['dt_s']} s, frozen planner clock)"
+    m = result.get("model")
+    if m:
+        title = (
+            f"swerve bench campaign: model sample, encounters 0-{m['count'] - 1} of seed"
+            f" {m['seed']} of the {m['name']} model {head}"
+        )
+    else:
+        title = f"swerve bench campaign: {len(result['sample'])} encounters per arm {head}"
+    lines = _table(title, result["arms"])
+    fixed = result.get("fixed_sample")
+    if fixed:
+        lines += [""] + _table(
+            f"fixed sample: {len(fixed['sample'])} encounters (built-ins, synthetic, random)",
+            fixed["arms"],
+        )
+    t = result["target"]
+    lines.append(
+        f"target: swerve >= {t['swerve_encounters_per_min_per_core']:.1f} encounters/min/core"
+        f" (10,000 in 2 h on 2 cores), judged on the {t['judged_on']}"
+    )
     return "\n".join(lines)

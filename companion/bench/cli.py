@@ -1,5 +1,5 @@
 """``swerve bench nurbs|optimizer|planner|sitl|soak|campaign [--json] [--quick]
-[--duration-s S] [--scenarios FILE...]``.
+[--duration-s S] [--scenarios FILE... | --model FILE]``.
 
 Each benchmark module exposes ``run(quick: bool) -> dict`` returning one JSON-able object
 (figures plus the anchor measured in the same run) and ``describe(result) -> str`` for people.
@@ -41,7 +41,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--scenarios",
         nargs="+",
         metavar="FILE",
-        help="campaign only: fly these scenario files instead of the fixed sample",
+        help="campaign only: fly these scenario files instead of the two samples",
+    )
+    parser.add_argument(
+        "--model",
+        metavar="FILE",
+        default=None,
+        help="campaign only: draw the model sample from this encounter model file"
+        " (default: the shipped default model)",
     )
 
 
@@ -66,6 +73,22 @@ def run(args: argparse.Namespace) -> int:
     if scenario_files and args.which != "campaign":
         print("swerve bench: --scenarios is for 'campaign' only", file=sys.stderr)
         return 2
+    model_file = getattr(args, "model", None)
+    if model_file and args.which != "campaign":
+        print("swerve bench: --model is for 'campaign' only", file=sys.stderr)
+        return 2
+    if model_file and scenario_files:
+        print("swerve bench: --model and --scenarios exclude each other", file=sys.stderr)
+        return 2
+    if model_file:
+        from mission.encounter_model import EncounterModelError, load_model
+
+        try:
+            load_model(model_file)
+        except EncounterModelError as exc:
+            print(f"swerve bench: {exc}", file=sys.stderr)
+            return 2
+        extra["model"] = model_file
     if scenario_files:
         from mission.scenario import load_scenario
         from mission.scenario_types import ScenarioError
