@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from companion.planning.bands import (
@@ -144,6 +146,14 @@ def test_fused_track_margins_are_the_paths_clearances_bit_for_bit():
 # The numpy forms the compiled Dubins and band points are held to (the code they replaced).
 
 
+# The compiled kernels call the C library's sin, cos and atan2 per element; numpy's own loops
+# for them are vectorised on some CPUs (AVX-512) and differ from libm in the last bit, so the
+# numpy forms below use the library's functions element by element.
+_sin = np.vectorize(math.sin, otypes=[float])
+_cos = np.vectorize(math.cos, otypes=[float])
+_atan2 = np.vectorize(math.atan2, otypes=[float])
+
+
 def _ref_dubins_points(
     p0: np.ndarray, psi0: float, p1: np.ndarray, psi1: float, r: float, step_m: float
 ) -> np.ndarray | None:
@@ -151,20 +161,20 @@ def _ref_dubins_points(
     best = None
     for s0 in (1.0, -1.0):  # +1: right turn (clockwise seen from above)
         for s1 in (1.0, -1.0):
-            c0 = p0 + s0 * r * np.array([-np.sin(psi0), np.cos(psi0)])
-            c1 = p1 + s1 * r * np.array([-np.sin(psi1), np.cos(psi1)])
+            c0 = p0 + s0 * r * np.array([-_sin(psi0), _cos(psi0)])
+            c1 = p1 + s1 * r * np.array([-_sin(psi1), _cos(psi1)])
             dc = c1 - c0
             dist = float(np.hypot(*dc))
             if s0 == s1:
                 if dist < 1e-9:
                     continue
-                heading = float(np.arctan2(dc[1], dc[0]))
+                heading = float(_atan2(dc[1], dc[0]))
                 length = dist
             else:
                 if dist < 2.0 * r:
                     continue
                 length = float(np.sqrt(dist * dist - 4.0 * r * r))
-                heading = float(np.arctan2(dc[1], dc[0])) + s0 * np.arctan2(2.0 * r, length)
+                heading = float(_atan2(dc[1], dc[0])) + s0 * _atan2(2.0 * r, length)
             a0 = (s0 * (heading - psi0)) % (2.0 * np.pi)
             a1 = (s1 * (psi1 - heading)) % (2.0 * np.pi)
             total = r * (a0 + a1) + length
@@ -174,15 +184,15 @@ def _ref_dubins_points(
         return None
     total, s0, a0, heading, length, s1, a1 = best
     d = np.arange(0.0, total + 1e-9, step_m)
-    c0 = p0 + s0 * r * np.array([-np.sin(psi0), np.cos(psi0)])
-    c1 = p1 + s1 * r * np.array([-np.sin(psi1), np.cos(psi1)])
-    q0 = c0 + s0 * r * np.array([np.sin(heading), -np.cos(heading)])
+    c0 = p0 + s0 * r * np.array([-_sin(psi0), _cos(psi0)])
+    c1 = p1 + s1 * r * np.array([-_sin(psi1), _cos(psi1)])
+    q0 = c0 + s0 * r * np.array([_sin(heading), -_cos(heading)])
     # the first turn, the straight, the last turn: each sample on the part its distance is in
     psi_a = psi0 + s0 * d / r
-    turn0 = c0 + s0 * r * np.column_stack([np.sin(psi_a), -np.cos(psi_a)])
-    straight = q0 + (d - r * a0)[:, None] * np.array([np.cos(heading), np.sin(heading)])
+    turn0 = c0 + s0 * r * np.column_stack([_sin(psi_a), -_cos(psi_a)])
+    straight = q0 + (d - r * a0)[:, None] * np.array([_cos(heading), _sin(heading)])
     psi_b = psi1 - s1 * (total - d) / r
-    turn1 = c1 + s1 * r * np.column_stack([np.sin(psi_b), -np.cos(psi_b)])
+    turn1 = c1 + s1 * r * np.column_stack([_sin(psi_b), -_cos(psi_b)])
     part = np.where(d <= r * a0, 0, np.where(d <= r * a0 + length, 1, 2))[:, None]
     out = np.where(part == 0, turn0, np.where(part == 1, straight, turn1))
     return np.vstack([out, np.asarray(p1, dtype=float)[None, :]])
@@ -192,7 +202,7 @@ def _ref_band_points(cp, track, hold_s, aim, yaw_goal, r, v, dt):
     """The numpy form ``_band_points`` is held to."""
     omega = v / r
     tan0 = cp[2] - cp[1]
-    psi0 = float(np.arctan2(tan0[1], tan0[0]))
+    psi0 = float(_atan2(tan0[1], tan0[0]))
     steps, t = 0, 0.0
     while t < hold_s:  # as many steps of dt as it takes to pass hold_s
         t += dt
@@ -200,7 +210,7 @@ def _ref_band_points(cp, track, hold_s, aim, yaw_goal, r, v, dt):
     err = (track - psi0 + np.pi) % (2.0 * np.pi) - np.pi  # the turn onto the track, at omega
     k = np.arange(1, steps + 1)
     psi = psi0 + np.sign(err) * np.minimum(k * omega * dt, abs(err))
-    step = v * dt * np.column_stack([np.cos(psi), np.sin(psi)])
+    step = v * dt * np.column_stack([_cos(psi), _sin(psi)])
     pts = np.vstack([cp[2][None, :], cp[2] + np.cumsum(step, axis=0)])
     end_psi = float(psi[-1]) if steps else psi0
     way = _ref_dubins_points(pts[-1], end_psi, aim, float(yaw_goal), r, v * dt)
