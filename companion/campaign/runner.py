@@ -20,6 +20,7 @@ order.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import sys
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -64,6 +65,18 @@ class CampaignSpec:
             "sim": self.sim,
             "scenarios": [str(p) for p in self.scenarios],
         }
+
+
+def _model_sha256(spec: CampaignSpec) -> str | None:
+    """SHA-256 of the model file's bytes (None without a model or when it cannot be read): a
+    campaign directory moved to another machine or checkout resumes when the model is the
+    same text, though its path differs."""
+    if spec.model_path is None:
+        return None
+    try:
+        return hashlib.sha256(Path(spec.model_path).read_bytes()).hexdigest()
+    except OSError:
+        return None
 
 
 def run_seed(seed: int, index: int) -> int:
@@ -161,10 +174,17 @@ def plan_campaign(spec: CampaignSpec, *, resume: bool = False) -> CampaignPlan:
     if resume and meta_path.exists():
         before = json.loads(meta_path.read_text())
         now = spec.as_json()
-        for k in ("model", "seed", "sim", "scenarios"):
+        keys = ["model", "seed", "sim", "scenarios"]
+        digest = _model_sha256(spec)
+        if digest is not None and before.get("model_sha256") is not None:
+            # the model's text decides, wherever its file is now
+            keys[0] = "model_sha256"
+            now["model_sha256"] = digest
+        for k in keys:
             if before.get(k) != now[k]:
+                what = "model (its text's sha256)" if k == "model_sha256" else k
                 raise CampaignError(
-                    f"{meta_path}: --resume with a different {k} ({before.get(k)!r} there, "
+                    f"{meta_path}: --resume with a different {what} ({before.get(k)!r} there, "
                     f"{now[k]!r} now); use a new --out"
                 )
     elif not resume and (out / "rows.jsonl").exists() and (out / "rows.jsonl").stat().st_size:
@@ -180,6 +200,8 @@ def plan_campaign(spec: CampaignSpec, *, resume: bool = False) -> CampaignPlan:
             if r.get("losses_of_separation"):
                 lost.add((r["encounter"], r["arm"]))
     meta = spec.as_json()
+    if spec.model_path is not None and not spec.scenarios:
+        meta["model_sha256"] = _model_sha256(spec)
     if spec.scenarios:
         encounters = _scenario_encounters(spec)
         ids = [e[0] for e in encounters]

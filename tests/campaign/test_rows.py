@@ -60,6 +60,26 @@ def test_plan_writes_encounters_and_resume_skips_finished_pairs(tmp_path):
         plan_jobs(other, resume=True)
 
 
+def test_a_campaign_resumes_with_the_same_model_text_at_another_path_and_not_another_model(
+    tmp_path,
+):
+    out = tmp_path / "camp"
+    plan_jobs(CampaignSpec(out, ("swerve",), model_path=TINY, count=2, seed=5))
+    meta = json.loads((out / "campaign.json").read_text())
+    assert len(meta["model_sha256"]) == 64
+    moved = tmp_path / "elsewhere" / "tiny_model.yaml"  # another checkout, another machine
+    moved.parent.mkdir()
+    moved.write_bytes(TINY.read_bytes())
+    jobs, done = plan_jobs(
+        CampaignSpec(out, ("swerve",), model_path=moved, count=2, seed=5), resume=True
+    )
+    assert done == 0 and len(jobs) == 2
+    assert json.loads((out / "campaign.json").read_text())["model"] == str(moved)
+    moved.write_text(TINY.read_text() + "\n# edited\n")  # the same path, another text
+    with pytest.raises(CampaignError, match="different model"):
+        plan_jobs(CampaignSpec(out, ("swerve",), model_path=moved, count=2, seed=5), resume=True)
+
+
 def test_a_models_encounters_are_drawn_as_their_jobs_are_taken_and_resume_skips_done_ones(
     tmp_path, monkeypatch
 ):
