@@ -91,9 +91,12 @@ def _death(exitcode: int | None) -> str:
 
 class _Worker:
     def __init__(self, ctx, limit: int | None, runner: Runner) -> None:
+        from companion.process import portable_numerics
+
         self.conn, child = ctx.Pipe()
         self.proc = ctx.Process(target=_worker_main, args=(child, limit, runner), daemon=True)
-        self.proc.start()
+        with portable_numerics():  # the same rows on any CPU (companion.process)
+            self.proc.start()
         child.close()
         self.job: Job | None = None
         self.t0 = 0.0

@@ -43,12 +43,20 @@ def run_ray(
         raise RuntimeError(
             "--backend ray needs Ray: pip install 'swerve[ray]' (or pip install ray)"
         ) from exc
+    from companion.process import portable_numerics_env
+
     started = not ray.is_initialized()
-    if started:
+    if started:  # the workers' environment: the same rows on any CPU (companion.process)
+        runtime_env = {"env_vars": portable_numerics_env()}
         if address:
-            ray.init(address=address, log_to_driver=False)
+            ray.init(address=address, log_to_driver=False, runtime_env=runtime_env)
         else:
-            ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
+            ray.init(
+                num_cpus=num_cpus,
+                include_dashboard=False,
+                log_to_driver=False,
+                runtime_env=runtime_env,
+            )
     task = ray.remote(num_cpus=1)(_run_batch)
     cpus = int(ray.cluster_resources().get("CPU", 1))
     limit = max_in_flight or max(2 * cpus, 1)

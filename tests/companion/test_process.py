@@ -37,3 +37,47 @@ def test_configure_limits_blas_to_one_thread_and_sets_the_switch_interval():
         "print(len(blas) >= 2 and all(n == 1 for n in blas), sys.getswitchinterval())"
     )
     assert _run(code) == "True 0.001"  # numpy's and scipy's OpenBLAS both limited
+
+
+def test_portable_numerics_names_the_avx512_loops_and_restores_the_environment(monkeypatch):
+    import os
+
+    from companion.process import NPY_DISABLE, portable_numerics, portable_numerics_env
+
+    monkeypatch.delenv(NPY_DISABLE, raising=False)
+    env = portable_numerics_env()
+    assert set(env) <= {NPY_DISABLE}
+    assert all(n.startswith("AVX512") or n == "X86_V4" for n in env.get(NPY_DISABLE, "").split())
+    with portable_numerics() as set_now:
+        assert set_now == env and all(os.environ[k] == v for k, v in env.items())
+    assert NPY_DISABLE not in os.environ  # as it was
+    monkeypatch.setenv(NPY_DISABLE, "AVX512_SPR")  # the user's own choice stays
+    assert portable_numerics_env() == {}
+    with portable_numerics():
+        assert os.environ[NPY_DISABLE] == "AVX512_SPR"
+
+
+def test_a_campaign_worker_computes_as_the_c_library_does():
+    """numpy's arctan2 and exp in a pool worker equal libm's bit for bit (with the AVX-512
+    loops on, they did not for 8 % and 5 % of these arguments on an AVX-512 AMD EPYC)."""
+    from companion.campaign.pool import run_pool
+    from companion.campaign.rows import Job
+
+    rows: list[dict] = []
+    job = Job("libm", None, 0, "swerve", "kinematic", 0, "", "x.yaml")
+    assert run_pool([job], 1, rows.append, runner=_libm_mismatches)
+    assert rows == [{"encounter": "libm", "arm": "swerve", "mismatches": 0}]
+
+
+def _libm_mismatches(job) -> dict:
+    import math
+
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    x, y = rng.uniform(-10.0, 10.0, (2, 20000))
+    bad = int(
+        (np.arctan2(y, x) != np.array([math.atan2(b, a) for a, b in zip(x, y, strict=True)])).sum()
+    )
+    bad += int((np.exp(x) != np.array([math.exp(a) for a in x])).sum())
+    return {"encounter": job.encounter, "arm": job.arm, "mismatches": bad}

@@ -147,8 +147,9 @@ def test_fused_track_margins_are_the_paths_clearances_bit_for_bit():
 
 
 # The compiled kernels call the C library's sin, cos and atan2 per element; numpy's own loops
-# for them are vectorised on some CPUs (AVX-512) and differ from libm in the last bit, so the
-# numpy forms below use the library's functions element by element.
+# are vectorised on some CPUs and can differ from libm in the last bit (on an AVX-512 AMD EPYC
+# np.arctan2 did for 8 % of random arguments), so the numpy forms below use the library's
+# functions element by element.
 _sin = np.vectorize(math.sin, otypes=[float])
 _cos = np.vectorize(math.cos, otypes=[float])
 _atan2 = np.vectorize(math.atan2, otypes=[float])
