@@ -24,7 +24,12 @@ Definitions, per arm over its encounters (n):
   their ``replan_ms_p99`` (wall time; ``None`` without replans).
 - **Nuisance rate**: among the encounters the baseline flight cleared by more than
   ``well_clear_m`` (its ``min_separation_m`` > well_clear_m, or no intruder ever in the band),
-  those in which the arm's ``max_deviation_m`` exceeded ``deviation_m``; Wilson interval.
+  those in which the arm's ``max_deviation_m`` exceeded the baseline's own by more than
+  ``deviation_m``; Wilson interval. (Both are measured from the nominal fly-by path, which
+  the baseline itself does not fly: its legs pass through each waypoint on the leg's yaw, and
+  on a seed-4 prefix 74 % of the cleared encounters had the `unmitigated` flight more than
+  50 m off the fly-by corners. Against the nominal path alone every arm's nuisance rate was
+  that baseline's.)
 
 Classes: ``all``, then each encounter class present (``standard``, ``dense``, ``clear``).
 """
@@ -138,7 +143,10 @@ def arm_metrics(rows: Sequence[dict], base: Sequence[dict], cfg: MetricsConfig) 
         if b.get("min_separation_m") is None or b["min_separation_m"] > cfg.well_clear_m
     ]
     out["nuisance"] = _rate(
-        [(r.get("max_deviation_m") or 0.0) > cfg.deviation_m for r, _ in cleared]
+        [
+            (r.get("max_deviation_m") or 0.0) - (b.get("max_deviation_m") or 0.0) > cfg.deviation_m
+            for r, b in cleared
+        ]
     )
     return out
 

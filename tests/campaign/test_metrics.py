@@ -72,7 +72,8 @@ def test_per_arm_figures_on_hand_made_rows():
     # extra length over the 3 encounters both completed: +10 %, +2 %, 0 %
     assert sw["extra_length_pct"]["n"] == 3
     assert sw["extra_length_pct"]["median"] == pytest.approx(2.0)
-    # nuisance: only e3 was cleared by > 100 m unmitigated, and swerve deviated 70 > 50 m there
+    # nuisance: only e3 was cleared by > 100 m unmitigated, and swerve deviated 70 m there,
+    # 70 > 50 m more than the unmitigated flight (0 m)
     assert (sw["nuisance"]["k"], sw["nuisance"]["n"]) == (1, 1)
     assert sw["replan_ms"] == {"p50": 1.0, "p99": 5.0}
     un = out[("all", "unmitigated")]
@@ -90,3 +91,20 @@ def test_wilson_interval_holds_the_estimate_at_the_extremes():
         assert 0.0 < lo < 1.0 and hi == pytest.approx(1.0, abs=1e-12)
         lo, hi = wilson_interval(0, n)
         assert lo == pytest.approx(0.0, abs=1e-12) and 0.0 < hi < 1.0
+
+
+def test_a_nuisance_is_a_deviation_beyond_the_baselines_own():
+    # both cleared by > 100 m unmitigated; the unmitigated flight itself 60 m off the fly-by
+    # nominal in e1 (a waypoint flown through on its yaw) and 0 m in e2
+    rows = [
+        _row("e1", "unmitigated", sep=300.0, dev=60.0, cls="clear"),
+        _row("e2", "unmitigated", sep=300.0, cls="clear"),
+        _row("e1", "swerve", sep=300.0, dev=80.0, cls="clear"),  # 20 m beyond: no nuisance
+        _row("e2", "swerve", sep=300.0, dev=80.0, cls="clear"),  # 80 m beyond: a nuisance
+    ]
+    out = {(s["class"], s["arm"]): s for s in summarise(rows, ["swerve", "unmitigated"])}
+    assert (out[("all", "swerve")]["nuisance"]["k"], out[("all", "swerve")]["nuisance"]["n"]) == (
+        1,
+        2,
+    )
+    assert out[("all", "unmitigated")]["nuisance"]["k"] == 0
