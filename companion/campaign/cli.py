@@ -70,7 +70,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--deviation",
         type=float,
         default=50.0,
-        help="nuisance deviation from the nominal path, m (default 50)",
+        help="nuisance: deviation from the nominal path beyond the baseline's own, m (default 50)",
     )
     rep.add_argument("--boot", type=int, default=2000, help="bootstrap resamples (default 2000)")
     rep.add_argument("--boot-seed", type=int, default=0)

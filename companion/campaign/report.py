@@ -208,8 +208,8 @@ def write_report(
         f"- definitions: companion/campaign/metrics.py (Wilson 95 % intervals; risk ratio paired "
         f"by encounter vs {cfg.baseline}, percentile bootstrap of {cfg.n_boot} resamples, seed "
         f"{cfg.seed}; NMAC-like radius {cfg.nmac_radius_m:g} m; nuisance: {cfg.baseline} cleared "
-        f"by > {cfg.well_clear_m:g} m and the arm deviated > {cfg.deviation_m:g} m from the "
-        "nominal path)",
+        f"by > {cfg.well_clear_m:g} m and the arm deviated > {cfg.deviation_m:g} m further "
+        f"from the nominal path than {cfg.baseline} did)",
         "",
         "## Per arm",
         "",
