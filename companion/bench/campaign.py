@@ -158,16 +158,15 @@ def model_sample(
     """Encounters 0..count-1 of ``seed`` of the model at ``model_path`` (default: the shipped
     default model) as a campaign flies them: the model's name, the scenarios parsed from the
     encounter files' text, and the planner seed of each (``run_seed(seed, index)``)."""
-    from companion.campaign.runner import run_seed
+    from companion.campaign.runner import _drawn, run_seed
     from mission.encounter_model import default_model_path, load_model
-    from mission.encounters import draw_encounter
     from mission.scenario import parse_scenario_text
 
     model = load_model(model_path or default_model_path())
     scenarios, seeds = [], []
     for i in range(count):
-        e = draw_encounter(model, seed, i)
-        scenarios.append(parse_scenario_text(e.yaml(), f"encounters/{e.id}.yaml", None))
+        _, _, _, text, _, name = _drawn(model, seed, i)  # the campaign's own draw and file
+        scenarios.append(parse_scenario_text(text, name, None))
         seeds.append(run_seed(seed, i))
     return model.name, scenarios, seeds
 

@@ -171,11 +171,11 @@ def plan_campaign(spec: CampaignSpec, *, resume: bool = False) -> CampaignPlan:
     once, holds only the jobs in flight, and a resume skips finished encounters undrawn)."""
     out = spec.out_dir
     meta_path = out / "campaign.json"
+    digest = None if spec.scenarios else _model_sha256(spec)  # read once, compared and kept
     if resume and meta_path.exists():
         before = json.loads(meta_path.read_text())
         now = spec.as_json()
         keys = ["model", "seed", "sim", "scenarios"]
-        digest = _model_sha256(spec)
         if digest is not None and before.get("model_sha256") is not None:
             # the model's text decides, wherever its file is now
             keys[0] = "model_sha256"
@@ -200,8 +200,8 @@ def plan_campaign(spec: CampaignSpec, *, resume: bool = False) -> CampaignPlan:
             if r.get("losses_of_separation"):
                 lost.add((r["encounter"], r["arm"]))
     meta = spec.as_json()
-    if spec.model_path is not None and not spec.scenarios:
-        meta["model_sha256"] = _model_sha256(spec)
+    if digest is not None:
+        meta["model_sha256"] = digest
     if spec.scenarios:
         encounters = _scenario_encounters(spec)
         ids = [e[0] for e in encounters]
