@@ -48,6 +48,7 @@ __all__ = [
     "CLASSES",
     "DENSE_MIN_INTRUDERS",
     "Encounter",
+    "encounter_class",
     "encounter_id",
     "draw_encounter",
     "nominal_miss_m",
@@ -210,6 +211,25 @@ def _zone(rng, m: EncounterModel, path: _Path, waypoints: np.ndarray) -> dict | 
     return None
 
 
+def _class_of(u: float, model: EncounterModel) -> str:
+    """The class a uniform draw ``u`` in [0, 1) picks (dense, clear, else standard)."""
+    if u < model.dense_probability:
+        return "dense"
+    if u < model.dense_probability + model.clear_probability:
+        return "clear"
+    return "standard"
+
+
+def encounter_class(model: EncounterModel, seed: int, index: int) -> str:
+    """The class of encounter ``index`` of ``seed``, as :func:`draw_encounter` draws it,
+    without drawing its traffic, zones and sensing (the mission and one number)."""
+    if seed < 0 or index < 0:
+        raise ValueError(f"seed and index must be >= 0, got {seed}, {index}")
+    rng = np.random.default_rng([seed, index])
+    _mission(rng, model)
+    return _class_of(rng.random(), model)
+
+
 def draw_encounter(model: EncounterModel, seed: int, index: int) -> Encounter:
     """Encounter ``index`` of ``seed`` (see the module docstring for the construction)."""
     if seed < 0 or index < 0:
@@ -218,13 +238,13 @@ def draw_encounter(model: EncounterModel, seed: int, index: int) -> Encounter:
     ac = model.aircraft
     wps = _mission(rng, model)
     path = _Path(wps, ac.min_turn_radius_m, ac.airspeed_m_s)
-    u = rng.random()
-    if u < model.dense_probability:
-        cls, n, miss_range = "dense", _ui(rng, model.dense_count), model.miss_distance_m
-    elif u < model.dense_probability + model.clear_probability:
-        cls, n, miss_range = "clear", _ui(rng, model.count), model.clear_miss_distance_m
+    cls = _class_of(rng.random(), model)
+    if cls == "dense":
+        n, miss_range = _ui(rng, model.dense_count), model.miss_distance_m
+    elif cls == "clear":
+        n, miss_range = _ui(rng, model.count), model.clear_miss_distance_m
     else:
-        cls, n, miss_range = "standard", _ui(rng, model.count), model.miss_distance_m
+        n, miss_range = _ui(rng, model.count), model.miss_distance_m
     traffic = [_intruder(rng, model, path, miss_range, k) for k in range(n)]
     zones = []
     if rng.random() < model.zone_probability:

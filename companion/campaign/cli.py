@@ -1,7 +1,7 @@
 """``swerve campaign run|report``: encounter campaigns (see :mod:`companion.campaign.runner`).
 
 ``run [--model FILE] --count N --seed S --arms A,B --sim kinematic|sitl --workers W
---backend local|ray [--address ADDR] --out DIR [--resume] [--scenarios PATH...]
+--backend local|ray [--address ADDR] --out DIR [--resume] [--scenarios PATH...] [--class C,...]
 [--worker-memory GB]`` draws N
 encounters from the model (default: the shipped ``mission/encounter_models/default.yaml``),
 or takes the given scenario files, flies each with each arm and appends one row per
@@ -60,6 +60,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         nargs="+",
         help="scenario files or directories to fly instead of drawing",
     )
+    run.add_argument(
+        "--class",
+        dest="classes",
+        help="comma-separated classes of the drawn encounters to fly (standard, dense, clear; "
+        "default: all); the others are skipped, their indices kept",
+    )
     run.add_argument("--speedup", type=float, default=8.0, help="SITL speedup (default 8)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     rep = sub.add_parser("report", help="write report.md / report.png from a campaign's rows")
@@ -113,6 +119,16 @@ def _run_campaign(args: argparse.Namespace) -> int:
         return _err("--count N (>= 1) is required without --scenarios")
     if args.seed < 0:
         return _err("--seed must be >= 0")
+    classes: tuple[str, ...] = ()
+    if args.classes is not None:
+        from mission.encounters import CLASSES
+
+        classes = tuple(c.strip() for c in args.classes.split(",") if c.strip())
+        bad = [c for c in classes if c not in CLASSES]
+        if bad or not classes:
+            return _err(f"--class: {', '.join(bad) or 'none given'}; classes: {', '.join(CLASSES)}")
+        if args.scenarios:
+            return _err("--class picks drawn encounters: it takes no --scenarios")
     if args.workers < 1:
         return _err("--workers must be >= 1")
     if args.address and args.backend != "ray":
@@ -137,6 +153,7 @@ def _run_campaign(args: argparse.Namespace) -> int:
             count=args.count or 0,
             seed=args.seed,
             scenarios=tuple(p.resolve() for p in (args.scenarios or ())),
+            classes=classes,
         )
         ok, written = run_campaign(
             spec,

@@ -55,9 +55,10 @@ class CampaignSpec:
     count: int = 0
     seed: int = 0
     scenarios: tuple[Path, ...] = ()
+    classes: tuple[str, ...] = ()  # only the drawn encounters of these classes (() = all)
 
     def as_json(self) -> dict:
-        return {
+        out = {
             "model": None if self.model_path is None else str(self.model_path),
             "count": self.count,
             "seed": self.seed,
@@ -65,6 +66,9 @@ class CampaignSpec:
             "sim": self.sim,
             "scenarios": [str(p) for p in self.scenarios],
         }
+        if self.classes:  # (absent: every class, as in campaigns written before the key)
+            out["classes"] = sorted(self.classes)
+        return out
 
 
 def _model_sha256(spec: CampaignSpec) -> str | None:
@@ -175,7 +179,9 @@ def plan_campaign(spec: CampaignSpec, *, resume: bool = False) -> CampaignPlan:
     if resume and meta_path.exists():
         before = json.loads(meta_path.read_text())
         now = spec.as_json()
-        keys = ["model", "seed", "sim", "scenarios"]
+        before.setdefault("classes", None)
+        now.setdefault("classes", None)
+        keys = ["model", "seed", "sim", "scenarios", "classes"]
         if digest is not None and before.get("model_sha256") is not None:
             # the model's text decides, wherever its file is now
             keys[0] = "model_sha256"
@@ -208,13 +214,17 @@ def plan_campaign(spec: CampaignSpec, *, resume: bool = False) -> CampaignPlan:
         source: Iterator = iter(encounters)
     else:
         from mission.encounter_model import load_model
-        from mission.encounters import encounter_id
+        from mission.encounters import encounter_class, encounter_id
 
         model = load_model(spec.model_path)
-        ids = [encounter_id(model.name, spec.seed, i) for i in range(spec.count)]
+        picked = range(spec.count)
+        if spec.classes:
+            picked = [i for i in picked if encounter_class(model, spec.seed, i) in spec.classes]
+        drawn = [(i, encounter_id(model.name, spec.seed, i)) for i in picked]
+        ids = [eid for _, eid in drawn]
         source = (
             _drawn(model, spec.seed, i)
-            for i, eid in enumerate(ids)
+            for i, eid in drawn
             if any((eid, a) not in done for a in spec.arms)
         )
     meta["encounters"] = len(ids)

@@ -131,6 +131,29 @@ def test_scenarios_option_takes_files_and_directories(tmp_path):
     ).read_text()
 
 
+def test_class_option_flies_only_that_class_with_the_full_draws_ids_and_seeds(tmp_path):
+    from mission.encounter_model import load_model
+    from mission.encounters import draw_encounter, encounter_class
+
+    model = load_model(TINY)
+    drawn = [draw_encounter(model, 4, i).descriptors["class"] for i in range(60)]
+    assert [encounter_class(model, 4, i) for i in range(60)] == drawn
+    assert {"dense", "clear", "standard"} <= set(drawn)  # the test has each class to pick
+    full, _ = plan_jobs(CampaignSpec(tmp_path / "all", ("swerve",), model_path=TINY, count=60,
+                                     seed=4))  # fmt: skip
+    spec = CampaignSpec(tmp_path / "d", ("swerve",), model_path=TINY, count=60, seed=4,
+                        classes=("dense", "clear"))  # fmt: skip
+    jobs, _ = plan_jobs(spec)
+    assert jobs == [j for j in full if j.descriptors["class"] in ("dense", "clear")]
+    meta = json.loads((tmp_path / "d" / "campaign.json").read_text())
+    assert meta["classes"] == ["clear", "dense"] and meta["encounters"] == len(jobs)
+    # a resume with other classes (or none) is refused; one with the same classes is not
+    with pytest.raises(CampaignError, match="different classes"):
+        plan_jobs(CampaignSpec(tmp_path / "d", ("swerve",), model_path=TINY, count=60, seed=4),
+                  resume=True)  # fmt: skip
+    assert plan_jobs(spec, resume=True)[0] == jobs
+
+
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
@@ -139,6 +162,8 @@ def test_scenarios_option_takes_files_and_directories(tmp_path):
         (["--model", "MISSING.yaml", "--count", "1"], "MISSING.yaml: cannot read"),
         (["--scenarios", "nowhere", "--arms", "swerve"], "nowhere: no such file"),
         (["--count", "1", "--sim", "sitl", "--arms", "unmitigated"], "not available"),
+        (["--count", "1", "--class", "dense,heavy"], "--class: heavy; classes: standard"),
+        (["--scenarios", "x.yaml", "--class", "dense"], "takes no --scenarios"),
     ],
 )
 def test_bad_input_exits_2_naming_the_problem(tmp_path, capsys, argv, message):
