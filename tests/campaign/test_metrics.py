@@ -103,8 +103,6 @@ def test_a_nuisance_is_a_deviation_beyond_the_baselines_own():
         _row("e2", "swerve", sep=300.0, dev=80.0, cls="clear"),  # 80 m beyond: a nuisance
     ]
     out = {(s["class"], s["arm"]): s for s in summarise(rows, ["swerve", "unmitigated"])}
-    assert (out[("all", "swerve")]["nuisance"]["k"], out[("all", "swerve")]["nuisance"]["n"]) == (
-        1,
-        2,
-    )
+    nuisance = out[("all", "swerve")]["nuisance"]
+    assert (nuisance["k"], nuisance["n"]) == (1, 2)
     assert out[("all", "unmitigated")]["nuisance"]["k"] == 0
