@@ -33,6 +33,20 @@ Schemes (``reposition`` and ``course`` for ArduPlane, ``offboard`` for PX4):
     planner plans to) leaves the autopilot's roll loop room to lag and overshoot its bank
     demand: with f = 1 the J3Cub in the SITL overshot the bank a sharp corner needed by ~2°
     and flew 1.09·κmax.
+  * The margin is not always enough: the autopilot's roll integrator holds the aileron a long
+    turn needed, and after a reversal into the opposite turn that aileron banks the aircraft
+    *beyond* its new demand until the integrator unwinds (ArduPlane's AP_RollController
+    integrates the rate error the same way); the altitude loop's pull-up after the roll adds
+    to it. Measured in the SITL (``crowded`` in lockstep, a left turn at 0.9·κmax reversed
+    into a right one): bank demand ≤ 25.4° but 28.0° flown for a second, the integrator
+    unwinding from the left turn's +0.16 aileron, and a ground-track curvature of 1.035·κmax.
+    So the companion closes the loop on the turn it sees: the ground track's turn rate over
+    the last command period (from the reported course) gives the flown lateral
+    acceleration a = ω v; while it exceeds the allowance f v² κmax in the direction it turns,
+    the allowance that way is cut by ``flown_turn_gain`` (G, default 2) times the excess
+    (a persistent excess b is then flown as b / (1 + G) — a proportional limiter, stable with
+    the roll loop's ~0.5 s lag and the 0.2 s command period), so the bearing error that way is
+    bounded by asin(max(0, f v² κmax − G·excess) / K). G = 0 turns it off.
   If Swerve dies, ArduPlane flies on to the last carrot and **loiters there** at
   WP_LOITER_RAD: a bounded excursion (at most ``carrot_distance_m``, ~17 s at 23 m/s) along the
   last commanded course, which pointed along the last safe (feasible, checked) path — never
@@ -137,6 +151,7 @@ class SetpointConfig:
     turn_demand_fraction: float = 0.9
     lookahead_latency_s: float = 0.05
     roll_response_s: float = 0.9
+    flown_turn_gain: float = 2.0
 
     def __post_init__(self) -> None:
         if self.scheme not in SCHEMES:
@@ -146,7 +161,7 @@ class SetpointConfig:
                 f"the offboard setpoint rate must be > {PX4_MIN_RATE_HZ:g} Hz (PX4 leaves "
                 f"OFFBOARD below it), got {self.rate_hz}"
             )
-        for name in ("lookahead_latency_s", "roll_response_s"):
+        for name in ("lookahead_latency_s", "roll_response_s", "flown_turn_gain"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"SetpointConfig.{name} must be >= 0, got {value}")
@@ -253,6 +268,8 @@ class SetpointStream:
         self.last_course_rad: float | None = None
         self.last_target: PositionTarget | None = None
         self._hint: tuple[PathTable, int] | None = None
+        self._last_track: tuple[float, float] | None = None  # (time, course) of the last command
+        self.flown_lateral_accel_m_s2: float | None = None  # ω v over the last period
         self.sent = 0
 
     def _hint_on(self, table: PathTable) -> int:
@@ -267,6 +284,7 @@ class SetpointStream:
     def reset(self) -> None:
         """Forget the schedule (after a pause or a vehicle-time reset): next tick sends."""
         self.next_due_s = -math.inf
+        self._last_track = None
 
     def make(
         self,
@@ -308,10 +326,24 @@ class SetpointStream:
             if not (math.isfinite(speed) and speed > 3.0):
                 speed = self.guidance.airspeed_m_s
             bearing = psi + lead_angle_rad(psi_dot, cfg.l1_period_s, cfg.l1_damping)
-            # bound the bearing error so L1's demand K sin(nu) stays within v^2 kappa_max
+            # bound the bearing error so L1's demand K sin(nu) stays within f v^2 kappa_max,
+            # less the excess of the turn flown now (module docstring)
             nu_max = cfg.max_bearing_error_rad(speed, self.guidance.kappa_max_per_m)
+            nu_left, nu_right = nu_max, nu_max
+            flown = self._flown_lateral_accel(now_s, course_now, speed)
+            if flown is not None and cfg.flown_turn_gain > 0.0:
+                allowance = cfg.turn_demand_fraction * speed**2 * self.guidance.kappa_max_per_m
+                excess = abs(flown) - allowance
+                if excess > 0.0:
+                    k = _l1_gain(speed, cfg.l1_period_s, cfg.l1_damping)
+                    cut = max(0.0, allowance - cfg.flown_turn_gain * excess)
+                    nu_cut = math.asin(min(1.0, cut / k))
+                    if flown > 0.0:
+                        nu_right = min(nu_right, nu_cut)
+                    else:
+                        nu_left = min(nu_left, nu_cut)
             error = (bearing - course_now + math.pi) % (2.0 * math.pi) - math.pi
-            bearing = course_now + max(-nu_max, min(nu_max, error))
+            bearing = course_now + max(-nu_left, min(nu_right, error))
             dist = max(cfg.carrot_distance_m, cfg.min_carrot_distance_m(speed))
             carrot = pos + dist * np.array([math.cos(bearing), math.sin(bearing)])
             self.last_course_rad = psi
@@ -328,6 +360,20 @@ class SetpointStream:
         self.last_sent_s = now_s
         self.sent += 1
         return command
+
+    def _flown_lateral_accel(self, now_s: float, course_rad: float, speed_m_s: float):
+        """The ground track's lateral acceleration ω v (m/s², + turning right) since the last
+        command, or None without one in the last two periods; remembers this one."""
+        last, self._last_track = self._last_track, (now_s, course_rad)
+        self.flown_lateral_accel_m_s2 = None
+        if last is None:
+            return None
+        dt = now_s - last[0]
+        if not (0.0 < dt <= 2.0 * self.period_s + _TIME_TOL_S):
+            return None
+        turn = (course_rad - last[1] + math.pi) % (2.0 * math.pi) - math.pi
+        self.flown_lateral_accel_m_s2 = turn / dt * speed_m_s
+        return self.flown_lateral_accel_m_s2
 
     def _offboard(
         self,

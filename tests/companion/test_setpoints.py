@@ -155,6 +155,69 @@ def test_bearing_bound_uses_the_ground_speed():
     assert abs(error) < cfg.max_bearing_error_rad(23.0, 0.01)
 
 
+def _turning(course_rad, t):
+    """Flying at 23 m/s on the course ``course_rad``, 100 m north of the origin."""
+    return replace(
+        state(n=100.0, t=t), vn_m_s=23.0 * math.cos(course_rad), ve_m_s=23.0 * math.sin(course_rad)
+    )
+
+
+def _bearing_error(sp, course_rad):
+    return (sp.last_bearing_rad - course_rad + math.pi) % (2 * math.pi) - math.pi
+
+
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_a_turn_flown_beyond_the_allowance_cuts_the_demand_that_way(side):
+    cfg = SetpointConfig(carrot_distance_m=400.0, l1_period_s=20.0)
+    allowance = 0.9 * 23.0**2 * 0.01
+    omega = side * 1.3 * allowance / 23.0  # the track turns 30 % harder than allowed
+    k = 4 * math.pi * 0.75 * 23.0 / 20.0
+    # the path asks a U-turn towards ``side``: the bearing error sits on its bound
+    path = PathTable.from_points(np.array([[100.0, 0.0], [100.0, side * 1.0], [0.0, side * 400.0]]))
+    sp = SetpointStream(cfg, PARAMS)
+    sp.make(path, _turning(0.0, 0.0), 120.0, 840.0, 0.0)
+    assert sp.flown_lateral_accel_m_s2 is None  # nothing to difference yet
+    assert abs(_bearing_error(sp, 0.0)) == pytest.approx(cfg.max_bearing_error_rad(23.0, 0.01))
+    c1 = omega * 0.2
+    sp.make(path, _turning(c1, 0.2), 120.0, 840.0, 0.2)
+    assert sp.flown_lateral_accel_m_s2 == pytest.approx(side * 1.3 * allowance)
+    cut = allowance - 2.0 * 0.3 * allowance  # G = 2 times the excess
+    assert side * _bearing_error(sp, c1) == pytest.approx(math.asin(cut / k))
+    # the other way keeps the whole bound (the excess is the turn's own)
+    away = PathTable.from_points(np.array([[100.0, 0.0], [100.0, -side], [0.0, -side * 400.0]]))
+    sp2 = SetpointStream(cfg, PARAMS)
+    sp2.make(away, _turning(0.0, 0.0), 120.0, 840.0, 0.0)
+    sp2.make(away, _turning(c1, 0.2), 120.0, 840.0, 0.2)
+    assert -side * _bearing_error(sp2, c1) == pytest.approx(cfg.max_bearing_error_rad(23.0, 0.01))
+    # G = 0: no cut
+    sp3 = SetpointStream(replace(cfg, flown_turn_gain=0.0), PARAMS)
+    sp3.make(path, _turning(0.0, 0.0), 120.0, 840.0, 0.0)
+    sp3.make(path, _turning(c1, 0.2), 120.0, 840.0, 0.2)
+    assert side * _bearing_error(sp3, c1) == pytest.approx(cfg.max_bearing_error_rad(23.0, 0.01))
+
+
+def test_a_turn_within_the_allowance_or_after_a_gap_is_not_cut():
+    cfg = SetpointConfig(carrot_distance_m=400.0, l1_period_s=20.0)
+    allowance = 0.9 * 23.0**2 * 0.01
+    path = PathTable.from_points(np.array([[100.0, 0.0], [100.0, 1.0], [0.0, 400.0]]))
+    nu_max = cfg.max_bearing_error_rad(23.0, 0.01)
+    sp = SetpointStream(cfg, PARAMS)
+    sp.make(path, _turning(0.0, 0.0), 120.0, 840.0, 0.0)
+    c1 = 0.95 * allowance / 23.0 * 0.2
+    sp.make(path, _turning(c1, 0.2), 120.0, 840.0, 0.2)
+    assert _bearing_error(sp, c1) == pytest.approx(nu_max)
+    # 3 s later (a pause): the course change is no turn rate
+    c2 = c1 + 1.0
+    sp.make(path, _turning(c2, 3.2), 120.0, 840.0, 3.2)
+    assert sp.flown_lateral_accel_m_s2 is None
+    assert _bearing_error(sp, c2) == pytest.approx(nu_max)
+
+
+def test_flown_turn_gain_validated():
+    with pytest.raises(ValueError, match="flown_turn_gain"):
+        SetpointConfig(flown_turn_gain=-1.0)
+
+
 def test_turn_demand_fraction_validated():
     with pytest.raises(ValueError, match="turn_demand_fraction"):
         SetpointConfig(turn_demand_fraction=1.2)
