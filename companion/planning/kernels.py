@@ -337,7 +337,7 @@ def evaluate_population(
     intr_pos,
     intr_vel,
     intr_R,
-    params,  # (10,): see CurveProblem._kernel_args
+    params,  # (9,): see CurveProblem._kernel_args
 ):
     """(f, g_kappa, g_traffic, length (N,), points at the geometry samples (N, G, 2))."""
     N = X.shape[0]
@@ -355,7 +355,6 @@ def evaluate_population(
     h_min = params[6]
     h_max = params[7]
     whole = params[8] != 0.0
-    urgency = params[9]
     f_out = np.empty(N)
     gk_out = np.empty(N)
     gv_out = np.empty(N)
@@ -469,9 +468,6 @@ def evaluate_population(
                 ts = min(max(ts, 0.0), h)
                 rx -= ts * vx
                 ry -= ts * vy
-                x = intr_R[q] - math.sqrt(rx * rx + ry * ry)
-                if urgency > 0.0 and x > 0.0:
-                    x *= min(1.0, (urgency / max(t + ts, 1e-9)) ** 2)
-                tt, mt, nt = _fold(tt, mt, nt, x)
+                tt, mt, nt = _fold(tt, mt, nt, intr_R[q] - math.sqrt(rx * rx + ry * ry))
         gv_out[i] = _finish(tt, mt, nt, count) if n_intr else -1.0
     return f_out, gk_out, gv_out, len_out, pts_geo

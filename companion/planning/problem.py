@@ -63,15 +63,6 @@ violations when any sample violates, else the largest (negative) margin:
      seed 3 and from 4 to 6 on seed 0 (the development seed the other fixes were found
      on), completed 1988 -> 1997 of 2000 missions and ran 1.5x faster (README, "The whole
      path under the VO").
-     Urgency (``vo_urgency_s`` T, 15 s by default; None: off): each positive violation is
-     multiplied by min(1, (T / t_cpa)^2), t_cpa = t_j + t* the predicted time of that
-     closest approach from the cut, so a conflict 30 s ahead counts a quarter of one met
-     within T. Margins are not weighted: a curve is feasible with the weight exactly when it
-     is without it; what changes is how infeasible curves rank (the optimiser's feasibility
-     rule, best effort). Unweighted, the sum over samples and intruders let the many later
-     conflicts of dense traffic, which later replans can still solve, outweigh the one about
-     to be lost; dense encounters of held-out seeds lost separation less often with the
-     weight (README, "Imminent conflicts first").
      The paper's literal reading, the full tau from every sample
      (``vo_remaining_horizon=False``), extrapolates each tangent 20 s ahead and rejects most
      ways of passing behind a crossing aircraft (offline runs found no feasible path in
@@ -135,7 +126,6 @@ class PlanningLimits:
     vo_min_horizon_s: float = 5.0
     vo_max_horizon_s: float = 15.0
     vo_whole_path: bool = True
-    vo_urgency_s: float | None = 15.0  # g2's positive parts x min(1, (T / t_cpa)^2)
     length_cap_factor: float = 1.5
     length_cap_weight: float = 0.1
     zone_weight: float = 1000.0  # g1 (zones) before g2 (traffic) in best effort
@@ -166,11 +156,6 @@ class PlanningLimits:
             raise ValueError(
                 "PlanningLimits.zone_buffer_weight must be finite and >= 0, "
                 f"got {self.zone_buffer_weight!r}"
-            )
-        u = self.vo_urgency_s
-        if u is not None and not (np.isfinite(u) and u > 0.0):
-            raise ValueError(
-                f"PlanningLimits.vo_urgency_s must be finite and > 0 or None, got {u!r}"
             )
         if not self.length_cap_weight > 0.0:
             raise ValueError(
@@ -342,9 +327,6 @@ def traffic_violation(
     px += py
     np.sqrt(px, out=px)
     viol = R - px
-    if lim.vo_urgency_s is not None:
-        w = np.minimum(1.0, (lim.vo_urgency_s / np.maximum(t + ts, 1e-9)) ** 2)
-        viol = np.where(viol > 0.0, viol * w, viol)
     if not (lim.vo_whole_path and lim.vo_remaining_horizon):
         viol[~(arc <= lim.airspeed_m_s * lim.horizon_s)] = -np.inf
     return viol
@@ -632,7 +614,6 @@ class CurveProblem:
                     lim.vo_min_horizon_s,
                     lim.vo_max_horizon_s,
                     float(lim.vo_whole_path),
-                    -1.0 if lim.vo_urgency_s is None else float(lim.vo_urgency_s),
                 ]
             )
             intr = self.intruders

@@ -113,12 +113,10 @@ def _sample_index(arc, marks):
 def _table_traffic(pts, tan, arc, idx, ipos, ivel, radius, params):
     """:func:`~companion.planning.problem.traffic_violation` of one table's samples ``idx``
     (1, len(idx), I): the same operations per sample and intruder, in the same order.
-    ``params`` = (airspeed, horizon, use_vo, remaining_horizon, min_h, max_h, whole_path,
-    urgency_s or -1)."""
+    ``params`` = (airspeed, horizon, use_vo, remaining_horizon, min_h, max_h, whole_path)."""
     airspeed, horizon = params[0], params[1]
     use_vo, remaining = params[2] != 0.0, params[3] != 0.0
     h_min, h_max, whole = params[4], params[5], params[6] != 0.0
-    urgency = params[7]
     reach = airspeed * horizon
     n_i = ipos.shape[0]
     out = np.empty((1, idx.shape[0], n_i))
@@ -154,8 +152,6 @@ def _table_traffic(pts, tan, arc, idx, ipos, ivel, radius, params):
             px -= ts * vx
             py -= ts * vy
             v = radius[q] - math.sqrt(px * px + py * py)
-            if urgency > 0.0 and v > 0.0:  # problem.traffic_violation's urgency weight
-                v *= min(1.0, (urgency / max(t + ts, 1e-9)) ** 2)
             out[0, jj, q] = -np.inf if far else v
     return out
 
@@ -193,7 +189,6 @@ def _params(lim: PlanningLimits) -> np.ndarray:
             lim.vo_min_horizon_s,
             lim.vo_max_horizon_s,
             float(lim.vo_whole_path),
-            -1.0 if lim.vo_urgency_s is None else float(lim.vo_urgency_s),
         ]
     )
     params.setflags(write=False)

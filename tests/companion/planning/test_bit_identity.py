@@ -1060,7 +1060,6 @@ def evaluate_population_old(
     h_min = params[6]
     h_max = params[7]
     whole = params[8] != 0.0
-    urgency = params[9]
     f_out = np.empty(N)
     gk_out = np.empty(N)
     gv_out = np.empty(N)
@@ -1209,10 +1208,7 @@ def evaluate_population_old(
                 ts = min(max(ts, 0.0), h)
                 rx -= ts * vx
                 ry -= ts * vy
-                x = intr_R[q] - math.sqrt(rx * rx + ry * ry)
-                if urgency > 0.0 and x > 0.0:  # vo_urgency_s
-                    x *= min(1.0, (urgency / max(t + ts, 1e-9)) ** 2)
-                tt, mt, nt = _fold_old(tt, mt, nt, x)
+                tt, mt, nt = _fold_old(tt, mt, nt, intr_R[q] - math.sqrt(rx * rx + ry * ry))
         gv_out[i] = _finish_old(tt, mt, nt, count) if n_intr else -1.0
     return f_out, gk_out, gv_out, len_out, pts_geo
 
@@ -1226,7 +1222,6 @@ def kernel_cases(rng):
         replace(LIM, vo_whole_path=True),
         replace(LIM, vo_remaining_horizon=False),
         replace(LIM, geometry_stride=1, samples_per_span=7),
-        replace(LIM, vo_urgency_s=None),
     ]
     for i in range(160):
         lim = limits[i % len(limits)]

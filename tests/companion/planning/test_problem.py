@@ -328,36 +328,3 @@ def test_undefined_samples_count_as_violations():
     expect = [np.inf, -2.0, -1.0]
     np.testing.assert_array_equal(_aggregate(v), expect)
     np.testing.assert_array_equal(aggregate_rows(v), expect)
-
-
-def test_urgency_weights_later_conflicts_less_and_keeps_feasibility():
-    """``vo_urgency_s``: each positive VO violation is scaled by min(1, (T / t_cpa)^2), t_cpa
-    the predicted time of the closest approach from the cut; margins (<= 0) are untouched,
-    so a curve is feasible with the weight exactly when it is without it."""
-    tail = _straight_tail()
-    goal = (np.array([2000.0, 0.0]), 0.0)
-    plain = PlanningLimits(vo_urgency_s=None)
-    urgent = PlanningLimits(vo_urgency_s=15.0)
-    # the same head-on intruder (closing at 48 m/s), met after about 10 s and after 35 s
-    totals = {}
-    for lim in (plain, urgent):
-        for meet_s in (10.0, 35.0):
-            start = (40.0 + 48.0 * meet_s, 0.0)
-            p = CurveProblem(tail, lim, goal_pose=goal, intruders=_intruders(start, (-25, 0)))
-            g = p.evaluate(p.x0[None])[1][0, 2]
-            np.testing.assert_allclose(g, p.evaluate_numpy(p.x0[None])[1][0, 2], rtol=1e-9)
-            totals[lim.vo_urgency_s, meet_s] = g
-    assert all(v > 0 for v in totals.values())
-    assert totals[15.0, 10.0] > 0.5 * totals[None, 10.0]  # soon: mostly full weight
-    assert totals[15.0, 35.0] < 0.3 * totals[None, 35.0]  # later: (15/35)^2 or less
-    assert totals[15.0, 35.0] < totals[15.0, 10.0]
-    # an intruder moving away: no conflict with or without the weight
-    for lim in (plain, urgent):
-        p = CurveProblem(tail, lim, goal_pose=goal, intruders=_intruders((1040, 0), (40, 0)))
-        assert p.evaluate(p.x0[None])[1][0, 2] <= 0
-
-
-@pytest.mark.parametrize("bad", [0.0, -5.0, float("nan"), float("inf")])
-def test_urgency_must_be_positive_and_finite(bad):
-    with pytest.raises(ValueError, match="vo_urgency_s"):
-        PlanningLimits(vo_urgency_s=bad)

@@ -68,10 +68,6 @@ def _fly(index: int, limits: dict | None = None, seed: int = 0, **changes):
 
 
 FIXES = ("span", "separation_first", "advance_reached")  # off in "the planner without them"
-#: the counterfactual halves fly the planner each fix was found on: before the urgency weight
-#: (PlanningLimits.vo_urgency_s), with which these encounters keep separation even without
-#: their fix (172.6, 78.6, 483.7, 113.0 and 106.4 m for 15, 829, 953, 608 and 1184)
-THEN = dict(vo_urgency_s=None)
 
 
 @pytest.mark.slow
@@ -84,7 +80,7 @@ def test_the_fix_keeps_separation_that_the_planner_without_it_loses(index, optio
     assert alone.flags.get(flag, 0) >= 1
     assert alone.losses_of_separation == 0, alone.min_separation_m
     assert alone.mission_complete and alone.summary["nfz_incursions"] == 0
-    off = _fly(index, THEN, **none)  # the same flight without either
+    off = _fly(index, **none)  # the same flight without either
     assert flag not in off.flags
     assert off.losses_of_separation >= 1, off.min_separation_m
     shipped = _fly(index)  # both, as shipped
@@ -93,7 +89,7 @@ def test_the_fix_keeps_separation_that_the_planner_without_it_loses(index, optio
 
 @pytest.mark.slow
 def test_the_zone_buffer_is_given_up_for_traffic_and_the_zone_itself_is_not():
-    strict = _fly(829, limits=dict(zone_min_clearance_m=None, **THEN))  # all 60 m a constraint
+    strict = _fly(829, limits=dict(zone_min_clearance_m=None))  # all 60 m a constraint
     assert strict.losses_of_separation >= 1, strict.min_separation_m
     assert strict.summary["min_nfz_clearance_m"] > 59.0
     shipped = _fly(829)
@@ -110,14 +106,14 @@ def test_guidance_follows_a_new_path_from_its_start_and_keeps_the_detour(monkeyp
     assert shipped.losses_of_separation == 0, shipped.min_separation_m
     assert shipped.mission_complete and shipped.summary["nfz_incursions"] == 0
     monkeypatch.setattr(kinematic, "NEW_PATH_HINT", None)  # a new path's global closest point
-    cut = _fly(953, limits={**horizon, **THEN})
+    cut = _fly(953, limits=horizon)
     assert cut.losses_of_separation >= 1, cut.min_separation_m
     assert cut.flags.get("rejoined", 0) > shipped.flags.get("rejoined", 0)
 
 
 @pytest.mark.slow
 def test_the_vo_over_the_whole_path_sees_a_conflict_beyond_the_horizon_in_time():
-    edge = _fly(608, limits=dict(vo_whole_path=False, **THEN), seed=3)  # VO within 460 m
+    edge = _fly(608, limits=dict(vo_whole_path=False), seed=3)  # VO within 460 m of path
     assert edge.losses_of_separation >= 1, edge.min_separation_m
     shipped = _fly(608, seed=3)
     assert shipped.losses_of_separation == 0, shipped.min_separation_m
@@ -127,7 +123,7 @@ def test_the_vo_over_the_whole_path_sees_a_conflict_beyond_the_horizon_in_time()
 @pytest.mark.slow
 @pytest.mark.parametrize("index", [655, 894])
 def test_the_bands_way_out_keeps_clear_of_the_zones(index):
-    blind = _fly(index, THEN, seed=4, band_zones=False)  # the bands as if zones were not
+    blind = _fly(index, seed=4, band_zones=False)  # the bands as if there were no zones
     assert blind.losses_of_separation >= 1, blind.min_separation_m
     shipped = _fly(index, seed=4)
     assert shipped.losses_of_separation == 0, shipped.min_separation_m
@@ -137,12 +133,10 @@ def test_the_bands_way_out_keeps_clear_of_the_zones(index):
 @pytest.mark.slow
 @pytest.mark.parametrize("index", [440, 1184])
 def test_a_waypoint_reached_is_not_flown_to_into_a_conflict(index):
-    to_the_point = _fly(index, THEN, seed=4, advance_reached=False)
+    to_the_point = _fly(index, seed=4, advance_reached=False)
     assert to_the_point.losses_of_separation >= 1, to_the_point.min_separation_m
     assert "advanced_reached" not in to_the_point.flags
-    then = _fly(index, THEN, seed=4)  # the same planner with the fix
-    assert then.flags.get("advanced_reached", 0) >= 1
-    assert then.losses_of_separation == 0, then.min_separation_m
-    shipped = _fly(index, seed=4)  # (with the urgency weight 1184 no longer needs the advance)
+    shipped = _fly(index, seed=4)
+    assert shipped.flags.get("advanced_reached", 0) >= 1
     assert shipped.losses_of_separation == 0, shipped.min_separation_m
     assert shipped.mission_complete and shipped.summary["nfz_incursions"] == 0
