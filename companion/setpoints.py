@@ -195,12 +195,21 @@ class SetpointConfig:
         k = _l1_gain(speed_m_s, self.l1_period_s, self.l1_damping)
         return self.loiter_radius_m + (k + kv * speed_m_s) / kx + 50.0
 
-    def max_bearing_error_rad(self, speed_m_s: float, kappa_max_per_m: float) -> float:
-        """The bearing error at which L1 capture demands f v² κmax (f the turn-demand fraction
-        of the aircraft's turn limit κmax)."""
+    def turn_allowance_m_s2(self, speed_m_s: float, kappa_max_per_m: float) -> float:
+        """The lateral acceleration the setpoints ask for at most: f v² κmax (f the
+        turn-demand fraction of the aircraft's turn limit κmax)."""
+        return self.turn_demand_fraction * speed_m_s**2 * kappa_max_per_m
+
+    def bearing_error_for_rad(self, speed_m_s: float, accel_m_s2: float) -> float:
+        """The bearing error at which L1 capture demands ``accel_m_s2`` (>= 0)."""
         k = _l1_gain(speed_m_s, self.l1_period_s, self.l1_damping)
-        demand = self.turn_demand_fraction * speed_m_s**2 * kappa_max_per_m
-        return math.asin(min(1.0, demand / k))
+        return math.asin(min(1.0, max(0.0, accel_m_s2) / k))
+
+    def max_bearing_error_rad(self, speed_m_s: float, kappa_max_per_m: float) -> float:
+        """The bearing error at which L1 capture demands f v² κmax."""
+        return self.bearing_error_for_rad(
+            speed_m_s, self.turn_allowance_m_s2(speed_m_s, kappa_max_per_m)
+        )
 
 
 def _l1_gain(speed_m_s: float, period_s: float, damping: float) -> float:
@@ -328,20 +337,7 @@ class SetpointStream:
             bearing = psi + lead_angle_rad(psi_dot, cfg.l1_period_s, cfg.l1_damping)
             # bound the bearing error so L1's demand K sin(nu) stays within f v^2 kappa_max,
             # less the excess of the turn flown now (module docstring)
-            nu_max = cfg.max_bearing_error_rad(speed, self.guidance.kappa_max_per_m)
-            nu_left, nu_right = nu_max, nu_max
-            flown = self._flown_lateral_accel(now_s, course_now, speed)
-            if flown is not None and cfg.flown_turn_gain > 0.0:
-                allowance = cfg.turn_demand_fraction * speed**2 * self.guidance.kappa_max_per_m
-                excess = abs(flown) - allowance
-                if excess > 0.0:
-                    k = _l1_gain(speed, cfg.l1_period_s, cfg.l1_damping)
-                    cut = max(0.0, allowance - cfg.flown_turn_gain * excess)
-                    nu_cut = math.asin(min(1.0, cut / k))
-                    if flown > 0.0:
-                        nu_right = min(nu_right, nu_cut)
-                    else:
-                        nu_left = min(nu_left, nu_cut)
+            nu_left, nu_right = self._bearing_bounds(now_s, course_now, speed)
             error = (bearing - course_now + math.pi) % (2.0 * math.pi) - math.pi
             bearing = course_now + max(-nu_left, min(nu_right, error))
             dist = max(cfg.carrot_distance_m, cfg.min_carrot_distance_m(speed))
@@ -361,19 +357,33 @@ class SetpointStream:
         self.sent += 1
         return command
 
-    def _flown_lateral_accel(self, now_s: float, course_rad: float, speed_m_s: float):
-        """The ground track's lateral acceleration ω v (m/s², + turning right) since the last
-        command, or None without one in the last two periods; remembers this one."""
+    def _bearing_bounds(self, now_s: float, course_rad: float, speed_m_s: float):
+        """(left, right) bounds of the bearing error (rad, >= 0): L1's demand within the
+        allowance f v² κmax, less ``flown_turn_gain`` times the excess of the turn flown
+        since the last command in that turn's direction (module docstring)."""
+        cfg = self.config
+        allowance = cfg.turn_allowance_m_s2(speed_m_s, self.guidance.kappa_max_per_m)
+        nu_max = cfg.bearing_error_for_rad(speed_m_s, allowance)
+        self._measure_turn(now_s, course_rad, speed_m_s)
+        flown = self.flown_lateral_accel_m_s2
+        if flown is None or cfg.flown_turn_gain <= 0.0 or abs(flown) <= allowance:
+            return nu_max, nu_max
+        cut = allowance - cfg.flown_turn_gain * (abs(flown) - allowance)
+        nu_cut = min(nu_max, cfg.bearing_error_for_rad(speed_m_s, cut))
+        return (nu_max, nu_cut) if flown > 0.0 else (nu_cut, nu_max)
+
+    def _measure_turn(self, now_s: float, course_rad: float, speed_m_s: float) -> None:
+        """Set ``flown_lateral_accel_m_s2``: the ground track's lateral acceleration ω v
+        (m/s², + turning right) since the last command, None without one in the last two
+        periods; remember this one."""
         last, self._last_track = self._last_track, (now_s, course_rad)
         self.flown_lateral_accel_m_s2 = None
         if last is None:
-            return None
+            return
         dt = now_s - last[0]
-        if not (0.0 < dt <= 2.0 * self.period_s + _TIME_TOL_S):
-            return None
-        turn = (course_rad - last[1] + math.pi) % (2.0 * math.pi) - math.pi
-        self.flown_lateral_accel_m_s2 = turn / dt * speed_m_s
-        return self.flown_lateral_accel_m_s2
+        if 0.0 < dt <= 2.0 * self.period_s + _TIME_TOL_S:
+            turn = (course_rad - last[1] + math.pi) % (2.0 * math.pi) - math.pi
+            self.flown_lateral_accel_m_s2 = turn / dt * speed_m_s
 
     def _offboard(
         self,
