@@ -73,8 +73,14 @@ One step (the paper's deliberative loop), each part in its own module:
    curves is a proxy: a best effort can violate less and still fly closer. When a step ends
    infeasible and the curve it would fly, flown at airspeed against the intruders at
    constant velocity, comes within the safe radius inside the bands' look-ahead, the
-   candidate that keeps the most separation (the previous curve, the bands' curve; none
-   that breaks the zone constraint g1) is flown instead when it keeps more ("separation_first").
+   candidate that keeps the most separation (the previous curve, the bands' curve) is flown
+   instead when it keeps more ("separation_first"). A zone is never traded for separation:
+   a candidate must keep every zone's hard clearance over the same look-ahead
+   (``zones_ahead_only``; from a start already closer, not close in), however its far end
+   runs, which the replans that follow reshape long before it is flown. Asked to break g1
+   nowhere along it, a candidate whose far end crossed a zone -- the fresh curve on to the
+   next goal after a waypoint, a bands' curve turning back for the goal -- was never flown,
+   and the planner flew its best effort into the conflict.
 
 The path handed to guidance ends with a straight run-out of ``runout_m`` along the last
 waypoint's yaw (never optimised, not part of the mission), so that the vector field's open-end
@@ -110,7 +116,12 @@ from companion.planning.lshade import LshadeResult, lshade_cop
 from companion.planning.nurbs import NurbsCurve
 from companion.planning.problem import CurveProblem, Intruders, PlanningLimits
 from companion.planning.progress import CurveTable, MissionProgress, join_index
-from companion.planning.traffic import intruders_at_cut, predicted_separation, traffic_ok
+from companion.planning.traffic import (
+    intruders_at_cut,
+    predicted_separation,
+    traffic_ok,
+    zones_kept_ahead,
+)
 from companion.state import Track, VehicleState
 from mission.zones import ZoneSet
 
@@ -152,6 +163,8 @@ class PlannerConfig:
     # plan for the next one from the aircraft (step 2a)
     separation_first: bool = True  # a step still infeasible whose curve would lose
     # separation flies the candidate that keeps the most (step 6)
+    zones_ahead_only: bool = True  # step 6's candidates need keep the zones over the
+    # look-ahead their separation is judged over, not along the whole curve
 
 
 @dataclass(frozen=True)
@@ -368,7 +381,10 @@ class Planner:
         best, most = None, sep
         for name, problem, table in options:
             _, g = problem.evaluate(problem.x0[None, :])
-            if g[0, 1] > 0.0:  # a zone: never traded for separation
+            if g[0, 1] > 0.0 and not (  # a zone: never traded for separation
+                self.config.zones_ahead_only
+                and zones_kept_ahead(table, self.zones, lim.zone_hard_clearance_m, v, ahead)
+            ):
                 continue
             kept = predicted_separation(table, intr, v, ahead)
             if kept > most:

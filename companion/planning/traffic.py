@@ -27,6 +27,7 @@ from companion.planning.kernels import np_clip_array, np_clip_scalar, np_maximum
 from companion.planning.problem import Intruders, PlanningLimits
 from companion.planning.progress import CurveTable
 from companion.state import Track
+from mission.zones import ZoneSet
 
 __all__ = ["intruders_at_cut", "traffic_ok"]
 
@@ -252,3 +253,23 @@ def predicted_separation(
         own[past] = pts[-1] + (along[past] - arc[-1])[:, None] * end[None, :]
     q = intr.pos_m[None, :, :] + t[:, None, None] * intr.vel_m_s[None, :, :]
     return float(np.min(np.hypot(own[:, None, 0] - q[..., 0], own[:, None, 1] - q[..., 1])))
+
+
+def zones_kept_ahead(
+    table: CurveTable,
+    zones: ZoneSet,
+    clear_m: float,
+    airspeed_m_s: float,
+    lookahead_s: float,
+) -> bool:
+    """Whether the curve in ``table``, flown at airspeed from its start, keeps ``clear_m``
+    from every zone over its first ``lookahead_s`` (or, from a start already closer, does
+    not close in further there): the window :func:`predicted_separation` judges its
+    separation over. What the curve does beyond it is left to the replans that follow."""
+    if len(zones) == 0:
+        return True
+    arc, pts = table.arc_m, table.points_m
+    ahead = pts[arc <= airspeed_m_s * lookahead_s]
+    d = zones.signed_distance(ahead, within_m=clear_m + 1.0)
+    need = min(clear_m, float(d[0]))
+    return bool(d.min() >= need)

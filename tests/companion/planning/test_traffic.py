@@ -72,3 +72,25 @@ def test_predicted_separation_flies_the_curve_at_airspeed_and_straight_on_past_i
         np.hypot(1000.0 - 500.0, 30.0), abs=1e-6
     )
     assert predicted_separation(table, Intruders.empty(), 23.0, 30.0) == np.inf
+
+
+def test_zones_kept_ahead_looks_at_the_curve_over_the_look_ahead_only():
+    from companion.planning.nurbs import NurbsCurve
+    from companion.planning.traffic import zones_kept_ahead
+    from mission.zones import ZoneSet
+
+    line = NurbsCurve(np.linspace([0.0, 0.0], [1500.0, 0.0], 7), np.ones(7), 3)
+    table = CurveTable.of_curve(line)
+
+    def kept(zones, lookahead_s=30.0):  # 30 s at 23 m/s: the first 690 m, 25 m clearance
+        return zones_kept_ahead(table, ZoneSet.from_specs(zones), 25.0, 23.0, lookahead_s)
+
+    assert kept([])
+    assert kept([("circle", 900.0, 0.0, 100.0)])  # the curve enters it at 800 m: beyond
+    assert kept([("circle", 820.0, 0.0, 100.0)])  # 30 m clear at 690 m
+    assert not kept([("circle", 810.0, 0.0, 100.0)])  # 20 m at 690 m
+    assert not kept([("circle", 500.0, 0.0, 100.0)])  # through it within the look-ahead
+    assert kept([("circle", 500.0, 0.0, 100.0)], lookahead_s=10.0)  # 230 m: 170 m clear
+    # a start already inside the clearance passes as long as the curve does not close in
+    assert kept([("circle", -110.0, 0.0, 100.0)])
+    assert not kept([("circle", 110.0, 0.0, 100.0)])

@@ -1,4 +1,4 @@
-"""Nine encounters of the default campaign model that showed a planner or guidance failure,
+"""Eleven encounters of the default campaign model that showed a planner or guidance failure,
 flown in the kinematic closed loop with and without the fix (each fails without it).
 
 All are the campaign's own files (``swerve campaign run --seed 0``, encounters 15, 125, 829
@@ -42,6 +42,13 @@ and 953; ``--seed 3``, encounter 608), flown with the campaign's planner seed fo
   50 m) two seconds before the aircraft got to the point itself, and for those two seconds
   the curve to it was too short to change. ``PlannerConfig.advance_reached`` drops the rest
   of the way to a waypoint reached when the curve through it conflicts.
+- ``default-s4-001579`` and ``default-s4-003237``: a conflict just after a waypoint, where
+  the curve on to the next goal runs into a zone near its far end (780 m and 1,720 m from
+  the aircraft). Every candidate the separation-first step had crossed that zone somewhere
+  along it, and a candidate that broke g1 anywhere was never flown: the planner flew the
+  best effort into the conflict (5 m and 16 m passes). ``PlannerConfig.zones_ahead_only``
+  asks the candidates to keep the zones over the look-ahead their separation is judged
+  over; the far end is left to the replans that follow.
 """
 
 from __future__ import annotations
@@ -138,5 +145,16 @@ def test_a_waypoint_reached_is_not_flown_to_into_a_conflict(index):
     assert "advanced_reached" not in to_the_point.flags
     shipped = _fly(index, seed=4)
     assert shipped.flags.get("advanced_reached", 0) >= 1
+    assert shipped.losses_of_separation == 0, shipped.min_separation_m
+    assert shipped.mission_complete and shipped.summary["nfz_incursions"] == 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("index", [1579, 3237])
+def test_a_way_out_need_keep_the_zones_only_over_its_look_ahead(index):
+    whole = _fly(index, seed=4, zones_ahead_only=False)  # zone-clear all along, or not flown
+    assert whole.losses_of_separation >= 1, whole.min_separation_m
+    shipped = _fly(index, seed=4)
+    assert shipped.flags.get("separation_first", 0) >= 1
     assert shipped.losses_of_separation == 0, shipped.min_separation_m
     assert shipped.mission_complete and shipped.summary["nfz_incursions"] == 0
