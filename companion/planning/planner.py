@@ -74,13 +74,16 @@ One step (the paper's deliberative loop), each part in its own module:
    infeasible and the curve it would fly, flown at airspeed against the intruders at
    constant velocity, comes within the safe radius inside the bands' look-ahead, the
    candidate that keeps the most separation (the previous curve, the bands' curve) is flown
-   instead when it keeps more ("separation_first"). A zone is never traded for separation:
-   a candidate must keep every zone's hard clearance over the same look-ahead
-   (``zones_ahead_only``; from a start already closer, not close in), however its far end
-   runs, which the replans that follow reshape long before it is flown. Asked to break g1
-   nowhere along it, a candidate whose far end crossed a zone -- the fresh curve on to the
-   next goal after a waypoint, a bands' curve turning back for the goal -- was never flown,
-   and the planner flew its best effort into the conflict.
+   instead when it keeps more ("separation_first"), of those that break the zone constraint
+   g1 nowhere along them. ``zones_ahead_only`` (off by default) asks only that they keep
+   every zone's hard clearance over the same look-ahead (from a start already closer: not
+   close in), leaving a far end that crosses a zone -- the fresh curve on to the next goal
+   after a waypoint, a bands' curve turning back for the goal -- to the replans that
+   follow. Measured on the campaign's zone encounters (README, "Where it stands
+   (2026-12-25, late)"): fewer losses of separation, but one zone incursion in 2,537
+   (the aircraft 31 m outside best-effort curves that turned tighter than kappa_max while
+   riding the zone's 25 m hard clearance) and a built-in flight that passes a waypoint off
+   its yaw, so it is not the default.
 
 The path handed to guidance ends with a straight run-out of ``runout_m`` along the last
 waypoint's yaw (never optimised, not part of the mission), so that the vector field's open-end
@@ -163,8 +166,8 @@ class PlannerConfig:
     # plan for the next one from the aircraft (step 2a)
     separation_first: bool = True  # a step still infeasible whose curve would lose
     # separation flies the candidate that keeps the most (step 6)
-    zones_ahead_only: bool = True  # step 6's candidates need keep the zones over the
-    # look-ahead their separation is judged over, not along the whole curve
+    zones_ahead_only: bool = False  # step 6's candidates need keep the zones over the
+    # look-ahead their separation is judged over, not along the whole curve (measured, off)
 
 
 @dataclass(frozen=True)

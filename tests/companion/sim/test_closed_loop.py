@@ -22,7 +22,7 @@ from mission.scoring import score
 LIM = PlanningLimits()
 
 
-def _check(r, e, yaw: bool = True):
+def _check(r, e):
     assert r.mission_complete
     assert r.losses_of_separation == 0, r.min_separation_m
     if r.min_separation_m is not None:
@@ -30,8 +30,7 @@ def _check(r, e, yaw: bool = True):
     if e.zones:
         assert r.nfz_incursions == 0 and r.min_nfz_clearance_m >= 0.0
     assert all(r.waypoint_reached), r.waypoint_miss_m
-    if yaw:
-        assert max(r.waypoint_yaw_error_deg) <= 10.0
+    assert max(r.waypoint_yaw_error_deg) <= 10.0
     assert r.max_flown_curvature_per_m <= 1.05 * LIM.kappa_max_per_m
     # flown until the last waypoint was reached: longer than the straight line to its circle
     start, goal = e.waypoints[0], e.waypoints[-1]
@@ -71,31 +70,13 @@ def test_single_intruder_encounter_is_avoided_where_flying_straight_would_lose_s
     assert r.optimised > 0
 
 
-@pytest.fixture(scope="module")
-def crowded_12():
+@pytest.mark.slow
+def test_crowded_encounter_12_intruders_2_zones_is_flown_safely():
     e = encounter("synthetic-crowded-12")
-    return e, run_closed_loop(e.waypoints, e.intruders, e.zones, duration_s=e.duration_s)
-
-
-@pytest.mark.slow
-def test_crowded_encounter_12_intruders_2_zones_is_flown_safely(crowded_12):
-    e, r = crowded_12
     assert len(e.intruders) >= 10 and len(e.zones) >= 2
-    _check(r, e, yaw=False)
+    r = run_closed_loop(e.waypoints, e.intruders, e.zones, duration_s=e.duration_s)
+    _check(r, e)
     assert r.optimised > 0
-
-
-@pytest.mark.slow
-@pytest.mark.xfail(
-    strict=False,
-    reason="waypoint 1 counts as reached within its 50 m acceptance radius on the way out "
-    "of a loop that would come back through it on its yaw (34.8 deg off at 48.7 m); "
-    "with PlannerConfig.zones_ahead_only off the flight differs from t = 0 and passes it "
-    "on its yaw, 55 s later (README, 'Where it stands (2026-12-25, late)')",
-)
-def test_crowded_encounter_12_passes_its_waypoints_on_their_yaw(crowded_12):
-    _, r = crowded_12
-    assert max(r.waypoint_yaw_error_deg) <= 10.0
 
 
 def test_encounter_names_differ_from_the_builtin_scenarios():

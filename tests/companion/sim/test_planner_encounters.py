@@ -45,10 +45,10 @@ and 953; ``--seed 3``, encounter 608), flown with the campaign's planner seed fo
 - ``default-s4-001579`` and ``default-s4-003237``: a conflict just after a waypoint, where
   the curve on to the next goal runs into a zone near its far end (780 m and 1,720 m from
   the aircraft). Every candidate the separation-first step had crossed that zone somewhere
-  along it, and a candidate that broke g1 anywhere was never flown: the planner flew the
+  along it, and a candidate that breaks g1 anywhere is never flown: the planner flew the
   best effort into the conflict (5 m and 16 m passes). ``PlannerConfig.zones_ahead_only``
-  asks the candidates to keep the zones over the look-ahead their separation is judged
-  over; the far end is left to the replans that follow.
+  (off by default: measured, see the planner's docstring) asks the candidates to keep the
+  zones over the look-ahead their separation is judged over only.
 """
 
 from __future__ import annotations
@@ -151,10 +151,10 @@ def test_a_waypoint_reached_is_not_flown_to_into_a_conflict(index):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("index", [1579, 3237])
-def test_a_way_out_need_keep_the_zones_only_over_its_look_ahead(index):
-    whole = _fly(index, seed=4, zones_ahead_only=False)  # zone-clear all along, or not flown
-    assert whole.losses_of_separation >= 1, whole.min_separation_m
-    shipped = _fly(index, seed=4)
-    assert shipped.flags.get("separation_first", 0) >= 1
-    assert shipped.losses_of_separation == 0, shipped.min_separation_m
-    assert shipped.mission_complete and shipped.summary["nfz_incursions"] == 0
+def test_a_way_out_that_keeps_the_zones_over_its_look_ahead_keeps_separation(index):
+    shipped = _fly(index, seed=4)  # zone-clear all along, or not flown
+    assert shipped.losses_of_separation >= 1, shipped.min_separation_m
+    ahead = _fly(index, seed=4, zones_ahead_only=True)
+    assert ahead.flags.get("separation_first", 0) >= 1
+    assert ahead.losses_of_separation == 0, ahead.min_separation_m
+    assert ahead.mission_complete and ahead.summary["nfz_incursions"] == 0
