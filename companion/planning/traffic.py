@@ -13,6 +13,10 @@ position now); non-finite tracks are dropped ("bad_track"); tracks beyond R_view
 so this is where its view range applies); an intruder already closer than the VO radius gets
 0.9 x its distance as radius ("intruder_inside_safe_radius"), so only "do not close in" is
 asked of a conflict that can no longer be avoided.
+
+The separation-first step's checks of a candidate curve as flown at airspeed over a
+look-ahead are here too: :func:`predicted_separation` (against the intruders at constant
+velocity) and :func:`zones_kept_ahead` (the zones' hard clearance over the same window).
 """
 
 from __future__ import annotations
